@@ -1,0 +1,32 @@
+"""Numerics of the RBFN delta method and its baselines: arrays in, arrays out.
+
+- :class:`RBFN` -- radial basis function network (seed paper Eq. 1-2) with a linear tail.
+- :func:`delta_derivatives` -- delta method (Eq. 3, steps 1-7) with block-bootstrap
+  uncertainty and identifiability flags.
+- :func:`equation_error` -- OLS baseline with standard errors.
+- :func:`trim_sweep_derivative` -- finite differences along trim sweeps.
+- :func:`error_norm`, :func:`theil_inequality`, :func:`r2_score` -- error measures.
+"""
+
+from estimator.delta import PAPER_DELTAS, delta_derivatives, resolve_deltas
+from estimator.equation_error import equation_error
+from estimator.finite_difference import trim_sweep_derivative
+from estimator.identifiability import Identifiability, assess_identifiability
+from estimator.metrics import error_norm, r2_score, theil_inequality
+from estimator.rbfn import RBFN
+from estimator.result import DerivativeTable
+
+__all__ = [
+    "PAPER_DELTAS",
+    "RBFN",
+    "DerivativeTable",
+    "Identifiability",
+    "assess_identifiability",
+    "delta_derivatives",
+    "equation_error",
+    "error_norm",
+    "r2_score",
+    "resolve_deltas",
+    "theil_inequality",
+    "trim_sweep_derivative",
+]

@@ -1,0 +1,241 @@
+"""The channel map: which topic, field or column holds each signal, and in what unit.
+
+A channel map is TOML::
+
+    aircraft = "bo105"            # optional: built-in name or aircraft file (relative to the map)
+
+    [time]
+    source = "log_time"          # MCAP: "log_time" (default), "publish_time", or a field path
+    unit = "s"                   # only for a numeric time field; a ROS stamp needs none
+    # column = "T"               # CSV: the time column (default: the one headed "time [unit]")
+
+    [signals.p]
+    topic = "/ahrs/rates"        # MCAP topic ...
+    field = "roll_rate"          # ... and field path: dotted, with list indices, "a.b[2].c"
+    unit = "deg/s"
+
+    [signals.theta0]
+    column = "COLL"              # CSV column, instead of topic/field
+    unit = "percent"
+    scale = "0.16 deg/percent"   # value = raw * scale + offset; numbers or quantities
+    offset = "2 deg"
+
+Signals with canonical names (:data:`flightlog.schema.CANONICAL`) are converted to that column's
+SI unit; any other signal passes through under its own name in SI.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pint.errors import PintError
+
+from flightlog.errors import ChannelMapError, UnitError
+from flightlog.schema import CANONICAL
+from flightlog.units import UREG, convert, parse_unit, si_unit_of
+
+TIME_SOURCES = ("log_time", "publish_time")
+_PATH_SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
+_SIGNAL_KEYS = {"topic", "field", "column", "unit", "scale", "offset"}
+_TIME_KEYS = {"source", "unit", "column"}
+
+
+def parse_field_path(path: str) -> tuple[str | int, ...]:
+    """Split ``"a.b[2].c"`` into ``("a", "b", 2, "c")``.
+
+    Raises
+    ------
+    ChannelMapError
+        If the path is not dotted names with optional ``[index]`` parts.
+    """
+    parts: list[str | int] = []
+    for segment in path.split("."):
+        match = _PATH_SEGMENT.fullmatch(segment)
+        if match is None:
+            raise ChannelMapError(
+                f"field path {path!r}: {segment!r} is not a name with optional [index] parts"
+            )
+        parts.append(match.group(1))
+        parts.extend(int(index) for index in re.findall(r"\d+", match.group(2)))
+    return tuple(parts)
+
+
+@dataclass(frozen=True)
+class TimeSpec:
+    """Where each sample's time comes from."""
+
+    source: str = "log_time"
+    unit: str | None = None
+    column: str | None = None
+
+    @property
+    def is_field(self) -> bool:
+        """Whether time is read from a message field (not the MCAP record times)."""
+        return self.source not in TIME_SOURCES
+
+
+@dataclass(frozen=True)
+class SignalSpec:
+    """One signal of the map: where it is and how to make it physical."""
+
+    name: str
+    unit: str
+    topic: str | None = None
+    field: str | None = None
+    column: str | None = None
+    scale: float | str = 1.0
+    offset: float | str = 0.0
+
+    @property
+    def source(self) -> str:
+        """Where the signal comes from, as the ingest report names it."""
+        return self.column if self.column is not None else f"{self.topic}:{self.field}"
+
+    @property
+    def path(self) -> tuple[str | int, ...]:
+        """The parsed field path."""
+        return parse_field_path(self.field or "")
+
+    def to_si(self, raw: np.ndarray) -> tuple[np.ndarray, str]:
+        """Apply scale and offset, convert to SI; return values and the SI unit name.
+
+        Canonical signals are converted to their column's unit; others to plain SI.
+
+        Raises
+        ------
+        UnitError
+            If the unit is unknown or does not convert (message names the signal).
+        """
+        try:
+            unit = parse_unit(self.unit)
+            scale = _quantity(self.scale)
+            scaled_unit = unit * scale.units
+            values = np.asarray(raw, dtype=np.float64) * scale.magnitude
+            offset = _quantity(self.offset, default_unit=scaled_unit)
+            values = values + offset.to(scaled_unit).magnitude
+            target = CANONICAL[self.name].unit if self.name in CANONICAL else None
+            target = target or si_unit_of(scaled_unit)
+            si = convert(values, scaled_unit, "dimensionless" if target == "1" else target)
+            return si, target
+        except (UnitError, PintError, ValueError, TypeError) as exc:
+            # PintError covers a scale or offset that does not parse or does not add up
+            raise UnitError(f"signal {self.name!r} ({self.source}): {exc}") from exc
+
+
+def _quantity(value: float | str, default_unit: Any = None) -> Any:
+    if isinstance(value, str):
+        return UREG.Quantity(value)
+    return UREG.Quantity(float(value), default_unit or "dimensionless")
+
+
+@dataclass(frozen=True)
+class ChannelMap:
+    """The signals of a recording, the time source, and optionally the aircraft."""
+
+    signals: dict[str, SignalSpec] = field(default_factory=dict)
+    time: TimeSpec = field(default_factory=TimeSpec)
+    aircraft: str | None = None
+
+    def topics(self) -> list[str]:
+        """The MCAP topics the map reads from, in first-use order."""
+        return list(dict.fromkeys(s.topic for s in self.signals.values() if s.topic))
+
+    def for_topic(self, topic: str) -> list[SignalSpec]:
+        """The signals read from ``topic``."""
+        return [s for s in self.signals.values() if s.topic == topic]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The map as plain data (stored in the flight table's metadata)."""
+        return {
+            "time": {k: v for k, v in vars(self.time).items() if v is not None},
+            "aircraft": self.aircraft,
+            "signals": {
+                name: {k: v for k, v in vars(spec).items() if v is not None and k != "name"}
+                for name, spec in self.signals.items()
+            },
+        }
+
+
+def load_channel_map(path: str | Path) -> ChannelMap:
+    """Read a channel map TOML file.
+
+    Raises
+    ------
+    ChannelMapError
+        If the file is missing, not TOML, or does not have the layout above.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError as exc:
+        raise ChannelMapError(f"{path}: no such channel map") from exc
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ChannelMapError(f"{path}: channel map is not valid TOML: {exc}") from exc
+    try:
+        mapping = channel_map_from_dict(data)
+    except ChannelMapError as exc:
+        raise ChannelMapError(f"{path}: {exc}") from exc
+    if mapping.aircraft and mapping.aircraft.endswith(".toml"):
+        aircraft = Path(mapping.aircraft)
+        if not aircraft.is_absolute():
+            mapping = ChannelMap(mapping.signals, mapping.time, str(path.parent / aircraft))
+    return mapping
+
+
+def channel_map_from_dict(data: dict[str, Any]) -> ChannelMap:
+    """Build a :class:`ChannelMap` from parsed TOML, checking every key."""
+    unknown = set(data) - {"time", "signals", "aircraft"}
+    if unknown:
+        raise ChannelMapError(f"unknown top-level key {', '.join(sorted(unknown))}")
+    time_data = data.get("time", {})
+    if not isinstance(time_data, dict) or set(time_data) - _TIME_KEYS:
+        raise ChannelMapError(f"[time] takes only {', '.join(sorted(_TIME_KEYS))}")
+    time = TimeSpec(**{k: str(v) for k, v in time_data.items()})
+    if time.is_field:
+        parse_field_path(time.source)
+    if time.unit is not None:
+        parse_unit(time.unit)
+    signals: dict[str, SignalSpec] = {}
+    signal_data = data.get("signals", {})
+    if not isinstance(signal_data, dict):
+        raise ChannelMapError("[signals] must be a table of [signals.NAME] tables")
+    for name, entry in signal_data.items():
+        signals[name] = _signal_spec(name, entry)
+    aircraft = data.get("aircraft")
+    return ChannelMap(signals, time, None if aircraft is None else str(aircraft))
+
+
+def _signal_spec(name: str, entry: Any) -> SignalSpec:
+    where = f"[signals.{name}]"
+    if not isinstance(entry, dict):
+        raise ChannelMapError(f"{where} must be a table")
+    unknown = set(entry) - _SIGNAL_KEYS
+    if unknown:
+        raise ChannelMapError(
+            f"{where}: unknown key {', '.join(sorted(unknown))} "
+            f"(expected {', '.join(sorted(_SIGNAL_KEYS))})"
+        )
+    if "unit" not in entry:
+        raise ChannelMapError(f"{where}: no unit")
+    has_topic = "topic" in entry or "field" in entry
+    if has_topic == ("column" in entry):
+        raise ChannelMapError(f"{where}: give either topic and field (MCAP) or column (CSV)")
+    if has_topic and not ("topic" in entry and "field" in entry):
+        raise ChannelMapError(f"{where}: needs both topic and field")
+    for key in ("scale", "offset"):
+        if key in entry and not isinstance(entry[key], int | float | str):
+            raise ChannelMapError(f"{where}: {key} must be a number or a quantity string")
+    spec = SignalSpec(name=name, **{k: v if k in ("scale", "offset") else str(v)
+                                    for k, v in entry.items()})
+    if spec.field is not None:
+        parse_field_path(spec.field)
+    try:
+        spec.to_si(np.zeros(1))
+    except UnitError as exc:
+        raise ChannelMapError(str(exc)) from exc
+    return spec

@@ -1,0 +1,236 @@
+"""Recordings to flight tables: read, align, add loads, attach provenance; write atomically."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+import warnings
+from collections.abc import Callable, Iterator
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.feather as feather
+import pyarrow.parquet as pq
+
+from flightlog import schema
+from flightlog.aircraft import Aircraft, load_aircraft
+from flightlog.channel_map import ChannelMap, load_channel_map
+from flightlog.errors import DataLossWarning, FlightLogWarning, RecordingError
+from flightlog.loads import ACCELERATIONS, DERIVATIVE_WINDOW, compute_loads
+from flightlog.readers.csv_reader import read_csv
+from flightlog.readers.mcap_reader import MAGIC, read_mcap
+from flightlog.readers.raw import RawRecording
+from flightlog.report import IngestReport
+from flightlog.timebase import GAP_FACTOR, align
+
+_EPOCH_2000_NS = 946_684_800 * 1_000_000_000
+OUTPUT_FORMATS = {".parquet": "parquet", ".arrow": "arrow", ".feather": "arrow"}
+
+
+def read_flight(
+    path: str | Path,
+    mapping: ChannelMap | str | Path | None = None,
+    aircraft: Aircraft | str | Path | None = None,
+    rate: float | None = None,
+    *,
+    strict: bool = False,
+    gap_factor: float = GAP_FACTOR,
+    derivative_window: float = DERIVATIVE_WINDOW,
+    progress: Callable[[int], None] | None = None,
+) -> pa.Table:
+    """Read an MCAP or CSV recording into a flight table.
+
+    Parameters
+    ----------
+    path : str or Path
+        The recording, ``.mcap`` or ``.csv``.
+    mapping : ChannelMap, str or Path, optional
+        Channel map (or its TOML file). Required for MCAP; optional for CSV with
+        ``name [unit]`` headers.
+    aircraft : Aircraft, str or Path, optional
+        Aircraft (file or built-in name such as ``bo105``) for the forces and moments; default
+        the map's ``aircraft``. Without one, the table has no loads.
+    rate : float, optional
+        Output sample rate; default the highest mapped rate. [Hz]
+    strict : bool
+        Raise instead of warning when part of the recording is lost (truncated file).
+    gap_factor : float
+        Intervals longer than this many sample periods are gaps and become nulls.
+    derivative_window : float
+        Window of the differentiator for angular accelerations not recorded. [s]
+    progress : callable, optional
+        Called with the number of bytes read so far (MCAP).
+
+    Returns
+    -------
+    pyarrow.Table
+        The flight table (see :mod:`flightlog.schema`); ``schema.META_REPORT`` holds the
+        ingest report.
+
+    Raises
+    ------
+    FlightLogError
+        For every bad input; the message names the file and what is wrong.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such file")
+    if not isinstance(mapping, ChannelMap):
+        mapping = load_channel_map(mapping) if mapping is not None else ChannelMap()
+    if aircraft is None and mapping.aircraft is not None:
+        aircraft = mapping.aircraft
+    if aircraft is not None and not isinstance(aircraft, Aircraft):
+        aircraft = load_aircraft(aircraft)
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FlightLogWarning)
+        recording = _read(path, mapping, progress)
+        if strict and recording.losses:
+            raise RecordingError(f"{path}: {recording.losses[0]['what']} "
+                                 f"({recording.losses[0].get('detail', '')}); "
+                                 "without --strict the readable part is kept")
+        time, columns, stats = align(recording.signals, rate, gap_factor)
+    flight_rate = float(1.0 / np.diff(time[:2])[0]) if time.size > 1 else float(rate or 0.0)
+    table, report = _build(recording, mapping, aircraft, time, columns, stats, flight_rate,
+                           derivative_window, caught)
+    for item in caught:
+        if not issubclass(item.category, FlightLogWarning):
+            warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
+    for line in report.warnings:
+        warnings.warn(line, DataLossWarning if "truncated" in line else FlightLogWarning,
+                      stacklevel=2)
+    return table
+
+
+def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | None
+          ) -> RawRecording:
+    if path.stat().st_size == 0:
+        raise RecordingError(f"{path}: file is empty")
+    suffix = path.suffix.lower()
+    with path.open("rb") as stream:
+        head = stream.read(len(MAGIC))
+    if suffix == ".mcap" or head == MAGIC:
+        return read_mcap(path, mapping, progress)
+    if suffix in (".csv", ".txt", ""):
+        return read_csv(path, mapping)
+    raise RecordingError(f"{path}: unknown recording format {suffix!r} (expected .mcap or .csv)")
+
+
+def _build(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | None,
+           time: np.ndarray, columns: dict[str, np.ndarray], stats: list, rate: float,
+           derivative_window: float, caught: list) -> tuple[pa.Table, IngestReport]:
+    derived: dict[str, str] = {}
+    not_computed: list[str] = []
+    if aircraft is None:
+        not_computed.append("X Y Z L M N: no aircraft given (--aircraft FILE or bo105)")
+    else:
+        loads, not_computed = compute_loads(columns, rate, aircraft, derivative_window)
+        for name, (values, how) in loads.items():
+            if name in columns and name not in ACCELERATIONS:
+                not_computed.append(f"{name}: recorded in the file, kept as recorded")
+                continue
+            columns[name] = values
+            derived[name] = how
+
+    units = {s.name: s.unit for s in stats}
+    ordered = [n for n in schema.CANONICAL if n in columns] + [
+        n for n in columns if n not in schema.CANONICAL
+    ]
+    fields = [schema.field("time", "s", schema.CANONICAL["time"].description)]
+    arrays = [pa.array(time)]
+    for name in ordered:
+        canonical = schema.CANONICAL.get(name)
+        unit = canonical.unit if canonical else units[name]
+        description = canonical.description if canonical else f"recorded signal {name}"
+        fields.append(schema.field(name, unit, description, derived.get(name)))
+        values = columns[name]
+        arrays.append(pa.array(values, mask=~np.isfinite(values)))
+
+    report = IngestReport(
+        source=recording.path,
+        format=recording.format,
+        rate_hz=rate,
+        rows=int(time.size),
+        duration_s=float(time[-1]) if time.size else 0.0,
+        signals=stats,
+        inventory=recording.inventory,
+        derived=derived,
+        not_computed=not_computed,
+        losses=recording.losses,
+        warnings=[str(w.message) for w in caught if issubclass(w.category, FlightLogWarning)],
+        aircraft=aircraft.name if aircraft else None,
+    )
+    metadata = {
+        schema.META_SOURCE: {"path": recording.path, "format": recording.format},
+        schema.META_CHANNEL_MAP: mapping.to_dict(),
+        schema.META_AIRCRAFT: aircraft.to_dict() if aircraft else None,
+        schema.META_REPORT: report.to_dict(),
+        schema.META_RATE: rate,
+    }
+    if recording.start_time_ns is not None and recording.start_time_ns > _EPOCH_2000_NS:
+        start = datetime.fromtimestamp(recording.start_time_ns / 1e9, tz=UTC)
+        metadata[schema.META_START_TIME] = {"iso": start.isoformat(),
+                                            "unix_ns": recording.start_time_ns}
+    encoded = {k: json.dumps(v) for k, v in metadata.items()}
+    return pa.table(arrays, schema=pa.schema(fields, metadata=encoded)), report
+
+
+def ingest_report(table: pa.Table) -> IngestReport:
+    """The ingest report stored in a flight table."""
+    return IngestReport.from_dict(schema.table_metadata(table)[schema.META_REPORT])
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it to ``path`` only if the block succeeds."""
+    path = Path(path)
+    descriptor, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part",
+                                             dir=path.parent or Path("."))
+    os.close(descriptor)
+    try:
+        yield Path(temporary)
+        os.replace(temporary, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(temporary)
+        raise
+
+
+def write_flight(table: pa.Table, path: str | Path) -> Path:
+    """Write a flight table to ``.parquet`` or ``.arrow`` (Arrow IPC file), atomically."""
+    path = Path(path)
+    kind = OUTPUT_FORMATS.get(path.suffix.lower())
+    if kind is None:
+        raise RecordingError(
+            f"{path}: unknown output format {path.suffix!r} (use .parquet or .arrow)"
+        )
+    if not path.parent.exists():
+        raise RecordingError(f"{path}: folder {path.parent} does not exist")
+    with atomic_output(path) as temporary:
+        if kind == "parquet":
+            pq.write_table(table, temporary)
+        else:
+            feather.write_feather(table, temporary, compression="uncompressed")
+    return path
+
+
+def load_flight(path: str | Path) -> pa.Table:
+    """Read a flight table written by :func:`write_flight`, or ingest a recording.
+
+    ``.parquet`` and ``.arrow`` files are read as they are; anything else goes through
+    :func:`read_flight` with its defaults.
+    """
+    path = Path(path)
+    kind = OUTPUT_FORMATS.get(path.suffix.lower())
+    if kind is None:
+        return read_flight(path)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such file")
+    try:
+        return pq.read_table(path) if kind == "parquet" else feather.read_table(path)
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise RecordingError(f"{path}: not a flight table: {exc}") from exc

@@ -1,0 +1,122 @@
+"""Write a flight (SI signals on a time base) as a JSON-encoded MCAP recording and its channel map.
+
+Each topic is sampled at its own rate and in its own units, as a flight-test logger would write
+it, so that what is written goes back through :func:`flightlog.read_flight` like any recording.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from flightlog.schema import CANONICAL
+from flightlog.units import convert
+
+_NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One logger topic: its name, rate [Hz], and message fields as ``field: (signal, unit)``."""
+
+    name: str
+    rate_hz: float
+    fields: Mapping[str, tuple[str, str]]
+
+
+LOGGER_TOPICS = (
+    Topic("/ahrs/rates", 100.0, {"roll_rate": ("p", "deg/s"), "pitch_rate": ("q", "deg/s"),
+                                 "yaw_rate": ("r", "deg/s")}),
+    Topic("/ahrs/attitude", 50.0, {"roll": ("phi", "deg"), "pitch": ("theta", "deg"),
+                                   "heading": ("psi", "deg")}),
+    Topic("/air_data/velocity", 50.0, {"u": ("u", "knot"), "v": ("v", "knot"),
+                                       "w": ("w", "knot")}),
+    Topic("/controls", 100.0, {"collective": ("theta0", "deg"), "cyclic_long": ("theta1s", "deg"),
+                               "cyclic_lat": ("theta1c", "deg"), "pedal": ("theta0tr", "deg")}),
+    Topic("/imu/accel", 200.0, {"x": ("ax", "m/s^2"), "y": ("ay", "m/s^2"), "z": ("az", "m/s^2")}),
+    Topic("/imu/angular_accel", 200.0, {"x": ("pdot", "deg/s^2"), "y": ("qdot", "deg/s^2"),
+                                        "z": ("rdot", "deg/s^2")}),
+)
+
+_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                "none": CompressionType.NONE}
+
+
+def write_mcap(
+    time: np.ndarray,
+    signals: Mapping[str, np.ndarray],
+    path: str | Path,
+    topics: Sequence[Topic] = LOGGER_TOPICS,
+    start_time_ns: int = 1_700_000_000 * _NS,
+    compression: str = "zstd",
+    aircraft: str | None = "bo105",
+) -> Path:
+    """Write ``signals`` (SI, sampled at ``time``) as JSON topics; write the map beside it.
+
+    Parameters
+    ----------
+    time : numpy.ndarray
+        Sample times of ``signals``, uniform and fine enough for the fastest topic. [s]
+    signals : mapping of str to numpy.ndarray
+        Flight-table columns in SI units; topics whose signals are missing are left out.
+    path : str or Path
+        The ``.mcap`` file to write; the channel map goes to ``<stem>.map.toml`` beside it.
+    topics : sequence of Topic
+        Logger layout: names, rates and units.
+    start_time_ns : int
+        Absolute time of ``time = 0``, nanoseconds since the Unix epoch.
+    compression : str
+        ``"zstd"``, ``"lz4"`` or ``"none"``.
+    aircraft : str, optional
+        Aircraft named in the channel map.
+
+    Returns
+    -------
+    Path
+        The channel map written.
+    """
+    path = Path(path)
+    written = [t for t in topics if all(s in signals for s, _ in t.fields.values())]
+    with path.open("wb") as stream:
+        writer = Writer(stream, compression=_COMPRESSION[compression])
+        writer.start(profile="", library="flightlog")
+        for topic in written:
+            schema_id = writer.register_schema(
+                topic.name.strip("/").replace("/", "_"), "jsonschema",
+                json.dumps({"type": "object", "properties": {
+                    name: {"type": "number"} for name in topic.fields}}).encode())
+            channel_id = writer.register_channel(topic.name, "json", schema_id)
+            stamps = np.arange(time[0], time[-1] + 1e-9, 1.0 / topic.rate_hz)
+            columns = {
+                name: convert(np.interp(stamps, time, signals[signal]), _si_unit(signal), unit)
+                for name, (signal, unit) in topic.fields.items()
+            }
+            for index, stamp in enumerate(stamps):
+                log_time = start_time_ns + int(round(stamp * _NS))
+                payload = {name: float(values[index]) for name, values in columns.items()}
+                writer.add_message(channel_id, log_time=log_time, publish_time=log_time,
+                                   data=json.dumps(payload).encode())
+        writer.finish()
+    map_path = path.with_name(path.stem + ".map.toml")
+    map_path.write_text(channel_map_toml(written, aircraft))
+    return map_path
+
+
+def _si_unit(signal: str) -> str:
+    return CANONICAL[signal].unit if signal in CANONICAL else "dimensionless"
+
+
+def channel_map_toml(topics: Sequence[Topic], aircraft: str | None = None) -> str:
+    """The channel map for a logger layout, as TOML text."""
+    lines = [f'aircraft = "{aircraft}"', ""] if aircraft else []
+    lines += ["[time]", 'source = "log_time"', ""]
+    for topic in topics:
+        for field, (signal, unit) in topic.fields.items():
+            lines += [f"[signals.{signal}]", f'topic = "{topic.name}"', f'field = "{field}"',
+                      f'unit = "{unit}"', ""]
+    return "\n".join(lines)

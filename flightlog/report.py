@@ -1,0 +1,77 @@
+"""The ingest report: what went in, what came out, and what happened on the way."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from flightlog.timebase import AlignmentStats
+
+
+@dataclass
+class IngestReport:
+    """Counts per signal and per source record, derived columns, losses and warnings."""
+
+    source: str
+    format: str
+    rate_hz: float
+    rows: int
+    duration_s: float
+    signals: list[AlignmentStats]
+    inventory: dict[str, dict[str, Any]] = field(default_factory=dict)
+    derived: dict[str, str] = field(default_factory=dict)
+    not_computed: list[str] = field(default_factory=list)
+    losses: list[dict[str, Any]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    aircraft: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The report as plain data (stored in the flight table's metadata)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> IngestReport:
+        """Rebuild a report from :meth:`to_dict` output."""
+        values = dict(data)
+        values["signals"] = [AlignmentStats(**row) for row in values["signals"]]
+        return cls(**values)
+
+    def render(self, console: Console) -> None:
+        """Print the report as tables."""
+        console.print(
+            f"[bold]{self.source}[/] ({self.format}): {self.rows} rows at {self.rate_hz:g} Hz, "
+            f"{self.duration_s:.2f} s; aircraft: {self.aircraft or 'none (no loads)'}"
+        )
+        table = Table(title="signals", title_justify="left")
+        for name in ("signal", "source", "unit in", "unit", "rate [Hz]", "in", "out", "gaps",
+                     "nulls", "notes"):
+            table.add_column(name, justify="left" if name in ("signal", "source", "notes")
+                             else "right")
+        for row in self.signals:
+            notes = [f"{n} {what}" for n, what in ((row.invalid, "non-finite"),
+                                                  (row.out_of_order, "backward steps sorted"),
+                                                  (row.duplicates, "repeated stamps averaged"))
+                     if n]
+            table.add_row(row.name, row.source, row.source_unit, row.unit,
+                          f"{row.source_rate_hz:.4g}", str(row.samples_in), str(row.samples_out),
+                          f"{row.gaps} ({row.gap_seconds:.3g} s)" if row.gaps else "0",
+                          str(row.nulls), ", ".join(notes))
+        console.print(table)
+        by_method: dict[str, list[str]] = {}
+        for name, how in self.derived.items():
+            by_method.setdefault(how, []).append(name)
+        for how, names in by_method.items():
+            console.print(f"derived {' '.join(names)}: {how}")
+        unused = {k: v["records"] for k, v in self.inventory.items() if not v["used"]}
+        if unused:
+            console.print("not mapped (read, not used): " + ", ".join(
+                f"{name} ({count} records)" for name, count in unused.items()))
+        for line in self.not_computed:
+            console.print(f"not computed: {line}")
+        for loss in self.losses:
+            console.print(f"[red]lost:[/] {loss}")
+        for line in self.warnings:
+            console.print(f"[yellow]warning:[/] {line}")

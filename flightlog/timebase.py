@@ -1,0 +1,156 @@
+"""One time base for signals recorded at different rates.
+
+Every signal is linearly interpolated onto one uniform grid (by default at the highest rate among
+the signals). Interpolation never invents data: grid points outside a signal's own first and last
+sample, and grid points inside a gap longer than ``gap_factor`` of the signal's median sample
+period, are null (NaN here, null in the flight table). Timestamps that go backwards are sorted and
+samples sharing a timestamp are averaged; both are counted and reported, never hidden.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from flightlog.errors import FlightLogWarning, RecordingError
+from flightlog.readers.raw import RawSignal
+
+GAP_FACTOR = 3.0
+
+
+@dataclass
+class AlignmentStats:
+    """What alignment did to one signal; a row of the ingest report."""
+
+    name: str
+    source: str
+    source_unit: str
+    unit: str
+    source_rate_hz: float
+    samples_in: int
+    invalid: int = 0
+    out_of_order: int = 0
+    duplicates: int = 0
+    gaps: int = 0
+    gap_seconds: float = 0.0
+    samples_out: int = 0
+    nulls: int = 0
+
+    def to_dict(self) -> dict:
+        """The row as plain data."""
+        return asdict(self)
+
+
+def sample_rate(time: np.ndarray) -> float:
+    """Sample rate from the median interval between distinct, sorted time stamps. [Hz]"""
+    steps = np.diff(np.unique(time))
+    if steps.size == 0:
+        return float("nan")
+    return float(1.0 / np.median(steps))
+
+
+def common_rate(rates: list[float]) -> float:
+    """The highest of ``rates``, rounded to a whole number of Hz when within 0.5 % of one. [Hz]"""
+    finite = [r for r in rates if np.isfinite(r) and r > 0]
+    if not finite:
+        raise RecordingError("no signal has two samples or more: cannot find a sample rate")
+    rate = max(finite)
+    return float(round(rate)) if abs(rate - round(rate)) <= 0.005 * rate else rate
+
+
+def uniform_grid(signals: list[RawSignal], rate: float) -> np.ndarray:
+    """Uniform sample times from 0 to the last sample of any signal, at ``rate``. [s]"""
+    end = max(float(np.nanmax(s.time)) for s in signals if s.time.size)
+    count = int(np.floor(end * rate + 1e-6)) + 1
+    return np.arange(count, dtype=np.float64) / rate
+
+
+def align(
+    signals: list[RawSignal], rate: float | None = None, gap_factor: float = GAP_FACTOR
+) -> tuple[np.ndarray, dict[str, np.ndarray], list[AlignmentStats]]:
+    """Resample ``signals`` onto one uniform time base.
+
+    Parameters
+    ----------
+    signals : list of RawSignal
+        Signals on their own time stamps. [s]
+    rate : float, optional
+        Output sample rate; default the highest rate among the signals. [Hz]
+    gap_factor : float
+        A gap is an interval longer than this many median sample periods of the signal.
+
+    Returns
+    -------
+    time : numpy.ndarray
+        The uniform time base. [s]
+    values : dict of str to numpy.ndarray
+        Each signal on ``time``, NaN where null.
+    stats : list of AlignmentStats
+        Per signal: rates, counts, gaps and nulls.
+    """
+    usable = [s for s in signals if np.isfinite(s.values).any()]
+    if not usable:
+        raise RecordingError("no mapped signal holds a single finite sample")
+    rates = {s.name: sample_rate(s.time) for s in signals}
+    rate = common_rate(list(rates.values())) if rate is None else float(rate)
+    if not (np.isfinite(rate) and rate > 0):
+        raise RecordingError(f"sample rate must be positive, found {rate}")
+    grid = uniform_grid(usable, rate)
+    values: dict[str, np.ndarray] = {}
+    stats = []
+    for signal in signals:
+        row = AlignmentStats(signal.name, signal.source, signal.source_unit, signal.unit,
+                             rates[signal.name], int(signal.values.size))
+        values[signal.name] = _resample(signal, grid, gap_factor, row)
+        row.samples_out = int(np.isfinite(values[signal.name]).sum())
+        row.nulls = int(grid.size - row.samples_out)
+        stats.append(row)
+    return grid, values, stats
+
+
+def _resample(signal: RawSignal, grid: np.ndarray, gap_factor: float,
+              row: AlignmentStats) -> np.ndarray:
+    time, values = signal.time, signal.values
+    valid = np.isfinite(values) & np.isfinite(time)
+    row.invalid = int((~valid).sum())
+    time, values = time[valid], values[valid]
+    row.out_of_order = int((np.diff(time) < 0).sum())
+    order = np.argsort(time, kind="stable")
+    time, values = time[order], values[order]
+    unique_time, inverse, counts = np.unique(time, return_inverse=True, return_counts=True)
+    row.duplicates = int(time.size - unique_time.size)
+    if row.duplicates:
+        values = np.bincount(inverse, weights=values) / counts
+        time = unique_time
+    if row.invalid or row.out_of_order or row.duplicates:
+        warnings.warn(
+            f"signal {signal.name} ({signal.source}): {row.invalid} non-finite samples dropped, "
+            f"{row.out_of_order} backward time steps sorted, {row.duplicates} samples with a "
+            f"repeated time stamp averaged",
+            FlightLogWarning,
+            stacklevel=3,
+        )
+    out = np.full(grid.size, np.nan)
+    if time.size == 0:
+        return out
+    if time.size == 1:
+        out[np.isclose(grid, time[0], rtol=0, atol=1e-9)] = values[0]
+        return out
+    steps = np.diff(time)
+    max_gap = gap_factor * float(np.median(steps))
+    is_gap = steps > max_gap
+    row.gaps = int(is_gap.sum())
+    row.gap_seconds = float(steps[is_gap].sum())
+
+    tolerance = 1e-6 * float(np.median(steps))
+    inside = (grid >= time[0] - tolerance) & (grid <= time[-1] + tolerance)
+    left = np.clip(np.searchsorted(time, grid + tolerance, side="right") - 1, 0, time.size - 2)
+    on_sample = (np.abs(grid - time[left]) <= tolerance) | (
+        np.abs(grid - time[left + 1]) <= tolerance
+    )
+    in_gap = is_gap[left] & ~on_sample
+    out[:] = np.interp(grid, time, values)
+    out[~inside | in_gap] = np.nan
+    return out

@@ -1,0 +1,45 @@
+"""Aircraft files: the built-in BO 105 and every unphysical aircraft."""
+
+import numpy as np
+import pytest
+
+from flightlog import AircraftError, load_aircraft
+
+
+def test_builtin_bo105_is_padfield():
+    # Padfield (2007), App. 4A: 2200 kg; Ixx 1433, Iyy 4973, Izz 4099, Ixz 660 kg m^2
+    bo105 = load_aircraft("bo105")
+    assert (bo105.mass, bo105.Ixx, bo105.Iyy, bo105.Izz, bo105.Ixz) == (
+        2200.0, 1433.0, 4973.0, 4099.0, 660.0)
+    assert np.array_equal(bo105.inertia_tensor, [[1433, 0, -660], [0, 4973, 0], [-660, 0, 4099]])
+
+
+def test_aircraft_file_with_accelerometer(tmp_path):
+    path = tmp_path / "heli.toml"
+    path.write_text('name = "test"\nmass = 1000\nIxx = 1e3\nIyy = 2e3\nIzz = 2.5e3\n'
+                    "Ixz = 100\naccelerometer_position = [0.5, 0.0, -0.2]\n")
+    aircraft = load_aircraft(path)
+    assert aircraft.accelerometer_position == (0.5, 0.0, -0.2)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("mass = 0\nIxx = 1\nIyy = 1\nIzz = 1", "mass must be positive"),
+    ("mass = -5\nIxx = 1\nIyy = 1\nIzz = 1", "mass must be positive"),
+    ("mass = 1\nIxx = 1\nIyy = 1\nIzz = 1\nIxz = 2", "not positive definite"),
+    ("mass = 1\nIxx = -1\nIyy = 1\nIzz = 1", "not positive definite"),
+    ("mass = 1\nIxx = 1\nIyy = 1", "missing Izz"),
+    ('mass = "heavy"\nIxx = 1\nIyy = 1\nIzz = 1', "could not convert"),
+    ("mass = 1\nIxx = 1\nIyy = 1\nIzz = 1\naccelerometer_position = [1, 2]", "three numbers"),
+    ("mass = [", "not valid TOML"),
+])
+def test_unphysical_aircraft(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(AircraftError, match=message) as caught:
+        load_aircraft(path)
+    assert str(path) in str(caught.value)
+
+
+def test_missing_aircraft_file(tmp_path):
+    with pytest.raises(AircraftError, match="no such aircraft file"):
+        load_aircraft(tmp_path / "none.toml")

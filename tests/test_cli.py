@@ -1,0 +1,126 @@
+"""The command line: exit codes, one-line errors, no partial output, the report."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import pytest
+from recordings import channel_map_text, write_recording
+
+from flightlog.cli import main
+
+
+@pytest.fixture()
+def mcap(tmp_path):
+    path = tmp_path / "flight.mcap"
+    map_path = write_recording(path, "json")
+    return path, map_path
+
+
+def run(capsys, *args):
+    code = main([str(a) for a in args])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_ingest_writes_table_and_prints_report(tmp_path, mcap, capsys):
+    path, map_path = mcap
+    out = tmp_path / "flight.parquet"
+    code, stdout, stderr = run(capsys, "ingest", path, "-o", out, "--map", map_path)
+    assert code == 0, stderr
+    assert out.is_file()
+    assert "800 rows at 200 Hz" in stdout and "/imu/accel:values[1]" in stdout
+    assert "wrote" in stdout
+
+
+def test_arrow_output_and_rate(tmp_path, mcap, capsys):
+    path, map_path = mcap
+    out = tmp_path / "flight.arrow"
+    code, stdout, _ = run(capsys, "ingest", path, "-o", out, "--map", map_path, "--rate", "50")
+    assert code == 0 and "200 rows at 50 Hz" in stdout and out.is_file()
+
+
+def write_file(tmp_path, name, content):
+    path = tmp_path / name
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    return path
+
+
+BAD_INPUTS = [
+    # (what, recording, map, aircraft, message)
+    ("empty file", ("e.mcap", b""), None, None, "file is empty"),
+    ("not an MCAP", ("x.mcap", b"PK\x03\x04 zip"), "map", None, "not an MCAP file"),
+    ("MCAP without a map", "mcap", None, None, "needs a channel map"),
+    ("unknown topic", "mcap", ("m.toml", channel_map_text().replace("/imu/accel", "/imu/x")),
+     None, "topic /imu/x not in recording"),
+    ("field not in message", "mcap", ("m.toml", channel_map_text().replace('"a"', '"z"', 1)),
+     None, "field 'z' .* not in message"),
+    ("unit not convertible", "mcap", ("m.toml", channel_map_text().replace("deg/s", "m/s", 1)),
+     None, "does not convert to rad/s"),
+    ("map file malformed", "mcap", ("m.toml", "[signals\n"), None, "not valid TOML"),
+    ("no time column", ("t.csv", "p [deg/s]\n1\n2\n"), None, None, "no time column"),
+    ("non-positive mass", ("t.csv", "time [s],ax [m/s^2]\n0,1\n1,2\n"), None,
+     ("a.toml", "mass = 0\nIxx = 1\nIyy = 1\nIzz = 1\n"), "mass must be positive"),
+    ("inertia not positive definite", ("t.csv", "time [s],ax [m/s^2]\n0,1\n1,2\n"), None,
+     ("a.toml", "mass = 9\nIxx = 1\nIyy = 1\nIzz = 1\nIxz = 3\n"), "not positive definite"),
+]
+
+
+@pytest.mark.parametrize(("what", "recording", "mapping", "aircraft", "message"), BAD_INPUTS,
+                         ids=[b[0] for b in BAD_INPUTS])
+def test_bad_input_is_one_line_exit_1_and_no_output(tmp_path, mcap, capsys, what, recording,
+                                                   mapping, aircraft, message):
+    path = mcap[0] if recording == "mcap" else write_file(tmp_path, *recording)
+    args = ["ingest", path, "-o", tmp_path / "out.parquet"]
+    if mapping == "map":
+        args += ["--map", mcap[1]]
+    elif mapping:
+        args += ["--map", write_file(tmp_path, *mapping)]
+    if aircraft:
+        args += ["--aircraft", write_file(tmp_path, *aircraft)]
+    code, stdout, stderr = run(capsys, *args)
+    assert code == 1
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("flightlog: error: ")
+    assert re.search(message, lines[0]), lines[0]
+    assert "Traceback" not in stderr
+    assert not list(tmp_path.glob("out.parquet*")) and not list(tmp_path.glob(".out.parquet*"))
+
+
+def test_truncated_recording_recovers_with_report_and_strict_fails(tmp_path, mcap, capsys):
+    path, map_path = mcap
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[:-3000])
+    out = tmp_path / "cut.parquet"
+    code, stdout, _ = run(capsys, "ingest", cut, "-o", out, "--map", map_path)
+    assert code == 0 and out.is_file()
+    assert "truncated or damaged" in stdout and "lost" in stdout
+    strict_out = tmp_path / "strict.parquet"
+    code, _, stderr = run(capsys, "ingest", cut, "-o", strict_out, "--map", map_path, "--strict")
+    assert code == 1 and "truncated" in stderr and not strict_out.exists()
+
+
+def test_usage_errors_exit_2(tmp_path, capsys):
+    assert run(capsys, "ingest", tmp_path / "missing.mcap", "-o", tmp_path / "o.parquet")[0] == 2
+    assert run(capsys, "ingest")[0] == 2
+    assert run(capsys, "frobnicate")[0] == 2
+    assert run(capsys, "ingest", tmp_path, "-o", "x.parquet", "--rate", "-5")[0] == 2
+
+
+def test_unknown_output_format(tmp_path, mcap, capsys):
+    code, _, stderr = run(capsys, "ingest", mcap[0], "-o", tmp_path / "f.xlsx", "--map", mcap[1])
+    assert code == 1 and "unknown output format '.xlsx'" in stderr
+
+
+def test_verbose_shows_traceback(tmp_path, capsys):
+    path = write_file(tmp_path, "e.csv", "")
+    code, _, stderr = run(capsys, "--verbose", "ingest", path, "-o", tmp_path / "o.parquet")
+    assert code == 1 and "Traceback" in stderr and "file is empty" in stderr
+
+
+def test_console_script_help_lists_units():
+    result = subprocess.run([sys.executable, "-m", "flightlog.cli", "ingest", "--help"],
+                            capture_output=True, text=True, check=True)
+    assert "[Hz]" in result.stdout and "[kg]" in result.stdout

@@ -1,0 +1,94 @@
+"""One time base: rates, gaps, nulls, sorting and repeated stamps, counted and reported."""
+
+import warnings
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from flightlog import FlightLogWarning, RecordingError
+from flightlog.readers.raw import RawSignal
+from flightlog.timebase import align, common_rate
+
+
+def signal(name, rate, duration=2.0, start=0.0, f=lambda t: 2.0 * t + 1.0):
+    t = start + np.arange(int(round(duration * rate))) / rate
+    return RawSignal(name, t, f(t), "m/s", name, "m/s")
+
+
+def test_default_rate_is_the_highest_and_nothing_is_extrapolated():
+    time, values, stats = align([signal("a", 50), signal("b", 200, start=0.5)])
+    assert_allclose(np.diff(time), 0.005, atol=1e-12)
+    assert time[-1] == pytest.approx(2.495)
+    a, b = values["a"], values["b"]
+    assert_allclose(a[np.isfinite(a)], 2.0 * time[np.isfinite(a)] + 1.0, atol=1e-12)
+    # a ends at 1.98 s, b starts at 0.5 s: null outside each signal's own span
+    assert np.isnan(a[time > 1.98 + 1e-9]).all() and np.isfinite(a[time <= 1.98]).all()
+    assert np.isnan(b[time < 0.5 - 1e-9]).all() and np.isfinite(b[time >= 0.5]).all()
+    rows = {s.name: s for s in stats}
+    assert (rows["a"].source_rate_hz, rows["b"].source_rate_hz) == (
+        pytest.approx(50), pytest.approx(200))
+    assert rows["a"].samples_out + rows["a"].nulls == time.size
+
+
+def test_chosen_rate():
+    time, values, _ = align([signal("a", 100)], rate=10.0)
+    assert_allclose(time, np.arange(20) / 10.0)
+    assert_allclose(values["a"], 2.0 * time + 1.0, atol=1e-12)
+
+
+def test_gap_becomes_nulls_and_is_counted():
+    raw = signal("a", 100, duration=3.0)
+    keep = (raw.time < 1.0) | (raw.time > 1.5)
+    gapped = RawSignal("a", raw.time[keep], raw.values[keep], "m/s", "a", "m/s")
+    time, values, stats = align([gapped])
+    inside = (time > 0.99 + 1e-9) & (time < 1.51 - 1e-9)
+    assert np.isnan(values["a"][inside]).all()
+    assert np.isfinite(values["a"][~inside]).all()
+    assert stats[0].gaps == 1
+    assert stats[0].gap_seconds == pytest.approx(0.52)
+    assert stats[0].nulls == inside.sum()
+
+
+def test_short_dropout_within_gap_factor_is_interpolated():
+    raw = signal("a", 100)
+    keep = np.ones(raw.time.size, bool)
+    keep[50] = False  # one lost sample: a 2-period interval, under the 3-period gap rule
+    time, values, stats = align([RawSignal("a", raw.time[keep], raw.values[keep], "", "a", "")])
+    assert stats[0].gaps == 0
+    assert_allclose(values["a"], 2.0 * time + 1.0, atol=1e-12)
+
+
+def test_backward_and_repeated_stamps_are_sorted_averaged_and_counted():
+    t = np.arange(10) / 10.0
+    t_recorded = np.concatenate([t[:5], t[6:7], t[5:6], t[7:], [0.3]])
+    values = 2.0 * t_recorded + 1.0
+    values[-1] = 2.0 * 0.3 + 1.0 + 0.2  # the repeated 0.3 s stamp reads 0.2 higher
+    raw = RawSignal("a", t_recorded, values, "", "a", "")
+    with pytest.warns(FlightLogWarning, match="2 backward time steps sorted, 1 samples"):
+        time, aligned, stats = align([raw])
+    assert (stats[0].out_of_order, stats[0].duplicates) == (2, 1)
+    expected = 2.0 * time + 1.0
+    expected[3] += 0.1  # mean of the two 0.3 s samples
+    assert_allclose(aligned["a"], expected, atol=1e-12)
+
+
+def test_non_finite_samples_are_dropped_and_counted():
+    raw = signal("a", 100)
+    values = raw.values.copy()
+    values[[10, 20]] = [np.nan, np.inf]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        _, aligned, stats = align([RawSignal("a", raw.time, values, "", "a", "")])
+    assert stats[0].invalid == 2 and caught
+    assert np.isfinite(aligned["a"]).all()
+
+
+def test_rate_rounding_and_errors():
+    assert common_rate([49.7, 99.95, 200.4]) == 200.0
+    assert common_rate([33.3333]) == pytest.approx(33.3333)
+    with pytest.raises(RecordingError, match="no signal has two samples"):
+        common_rate([float("nan")])
+    empty = RawSignal("a", np.array([0.0, 1.0]), np.array([np.nan, np.nan]), "", "a", "")
+    with pytest.raises(RecordingError, match="holds a single finite sample"):
+        align([empty])
