@@ -18,6 +18,25 @@ from flightlog.errors import (
 )
 from flightlog.ingest import ingest_report, load_flight, read_flight, write_flight
 
+_LAZY = {
+    "segment": "flightlog.segment",
+    "Thresholds": "flightlog.segment",
+    "load_segments": "flightlog.segment",
+    "estimate": "flightlog.estimate",
+    "estimate_flight": "flightlog.estimate",
+    "verify": "flightlog.verify",
+}
+
+
+def __getattr__(name: str):
+    # stages that load scikit-learn, scipy or matplotlib are imported on first use
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'flightlog' has no attribute {name!r}")
+
+
 __all__ = [
     "Aircraft",
     "AircraftError",

@@ -6,7 +6,9 @@ Exit codes: 0 ok, 1 bad data (one line ``flightlog: error: ...``), 2 bad usage, 
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 import traceback
 import warnings
 from pathlib import Path
@@ -14,9 +16,22 @@ from pathlib import Path
 import click
 from rich.console import Console
 from rich.progress import BarColumn, DownloadColumn, Progress, TimeRemainingColumn
+from rich.table import Table
 
 from flightlog.errors import FlightLogError, FlightLogWarning
-from flightlog.ingest import ingest_report, read_flight, write_flight
+from flightlog.ingest import (
+    OUTPUT_FORMATS,
+    atomic_output,
+    ingest_report,
+    load_flight,
+    read_flight,
+    write_flight,
+)
+from flightlog.schema import CONTROLS, unit_of
+
+# the estimator, segmentation and plotting load scikit-learn, scipy and matplotlib: they are
+# imported by the commands that use them, so that `flightlog ingest` and --help start fast
+METHODS = ("rbfn", "ols", "both")
 
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = REPO / "fixtures"
@@ -81,6 +96,193 @@ def ingest(recording: Path, output: Path, mapping: Path | None, aircraft: str | 
         stdout.print(f"wrote {output} ({table.num_rows} rows, {table.num_columns} columns)")
 
 
+def flight_input(command):
+    """Add the FLIGHT argument and the options to ingest it when it is a recording."""
+    command = click.option(
+        "--aircraft", help="For a recording: aircraft TOML or built-in name (bo105).")(command)
+    command = click.option(
+        "--map", "mapping", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+        help="For a recording: its channel map TOML.")(command)
+    return click.argument(
+        "flight", type=click.Path(exists=True, dir_okay=False, path_type=Path))(command)
+
+
+def open_flight(flight: Path, mapping: Path | None, aircraft: str | None):
+    """A flight table from a .parquet/.arrow file, or from a recording ingested on the fly."""
+    if flight.suffix.lower() in OUTPUT_FORMATS:
+        return load_flight(flight)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FlightLogWarning)
+        return read_flight(flight, mapping, aircraft)
+
+
+def print_frame(frame, title: str, columns: list[str] | None = None) -> None:
+    """Print a DataFrame as a table, numbers to four significant digits."""
+    table = Table(title=title, title_justify="left")
+    columns = columns or list(frame.columns)
+    for name in columns:
+        table.add_column(name, justify="left" if frame[name].dtype == object else "right")
+    for row in frame[columns].itertuples(index=False):
+        table.add_row(*[("" if v != v else f"{v:.4g}") if isinstance(v, float) else str(v)
+                        for v in row])
+    stdout.print(table)
+
+
+def write_csv(frame, path: Path) -> None:
+    """Write a DataFrame as CSV atomically."""
+    with atomic_output(path) as temporary:
+        frame.to_csv(temporary, index=False)
+
+
+@cli.command("segment")
+@flight_input
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
+              help="Segments CSV to write (kind, axis, t_start, t_end, analysis_end [s], "
+                   "amplitude [rad], dt_unit [s], f_min, f_max [rad/s], confidence, reason).")
+@click.option("--explain", is_flag=True, help="Also list rejected candidates, with the reason.")
+def segment_command(flight: Path, mapping: Path | None, aircraft: str | None,
+                    output: Path | None, explain: bool) -> None:
+    """Find the manoeuvres (3211, doublet, sweep, step, trim) in FLIGHT.
+
+    FLIGHT is a flight table (.parquet, .arrow) or a recording (.mcap with --map, .csv).
+    """
+    from flightlog.segment import segment
+
+    found = segment(open_flight(flight, mapping, aircraft), explain=explain)
+    if output:
+        write_csv(found, output)
+    columns = ["kind", "axis", "t_start", "t_end", "analysis_end", "amplitude", "dt_unit",
+               "f_min", "f_max", "confidence"] + (["reason"] if explain else [])
+    print_frame(found, f"{len(found)} segments in {flight.name}", columns)
+    if output:
+        stdout.print(f"wrote {output}")
+
+
+def _names(text: str | None) -> list[str] | None:
+    return [name.strip() for name in text.split(",") if name.strip()] if text else None
+
+
+def _window(text: str | None) -> tuple[float, float] | None:
+    if not text:
+        return None
+    try:
+        start, end = (float(part) for part in text.split(":"))
+    except ValueError as exc:
+        raise click.BadParameter(f"expected T0:T1 in seconds, got {text!r}") from exc
+    if end <= start:
+        raise click.BadParameter(f"window ends ({end}) before it starts ({start})")
+    return start, end
+
+
+@cli.command("estimate")
+@flight_input
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
+              help="Derivatives CSV to write: derivative, output, input, value (forces per "
+                   "unit mass, moments per axis inertia), std, ci_low, ci_high (95 %), "
+                   "dimensional, unit, method, identifiable, note.")
+@click.option("--method", type=click.Choice(METHODS), default="rbfn", show_default=True,
+              help="RBFN delta method, equation-error least squares, or both side by side.")
+@click.option("--window", help="Only samples in T0:T1 [s].")
+@click.option("--inputs", help="Comma-separated input columns [SI]. Default: u,v,w,p,q,r,"
+                               "theta0,theta1s,theta1c,theta0tr.")
+@click.option("--outputs", help="Comma-separated output columns [SI]. Default: X,Y,Z,L,M,N.")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed of the network and the bootstrap.")
+@click.option("--segments", "segments_path",
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Segments CSV (flightlog segment): estimate on their spans, t_start to "
+                   "analysis_end [s].")
+@click.option("--kind", type=click.Choice(["3211", "doublet", "sweep", "step"]),
+              help="With --segments: only this kind of manoeuvre.")
+@click.option("--axis", type=click.Choice(CONTROLS),
+              help="With --segments: only manoeuvres on this control.")
+@click.option("--per-segment", is_flag=True,
+              help="With --segments: one row set per segment instead of one pooled fit.")
+def estimate_command(flight: Path, mapping: Path | None, aircraft: str | None,
+                     output: Path | None, method: str, window: str | None, inputs: str | None,
+                     outputs: str | None, seed: int, segments_path: Path | None,
+                     kind: str | None, axis: str | None, per_segment: bool) -> None:
+    """Estimate stability and control derivatives of FLIGHT.
+
+    FLIGHT is a flight table (.parquet, .arrow) or a recording (.mcap with --map, .csv).
+    """
+    from flightlog.estimate import estimate_flight, estimate_per_segment
+
+    table = open_flight(flight, mapping, aircraft)
+    options = {"inputs": _names(inputs), "outputs": _names(outputs), "method": method,
+               "window": _window(window), "seed": seed}
+    if segments_path is None:
+        if kind or axis or per_segment:
+            raise click.UsageError("--kind, --axis and --per-segment need --segments")
+        derivatives = estimate_flight(table, **options).derivatives
+    else:
+        chosen = _chosen_segments(segments_path, table, kind, axis)
+        derivatives = (estimate_per_segment(table, chosen, **options) if per_segment
+                       else estimate_flight(table, segments=chosen, **options).derivatives)
+    if output:
+        write_csv(derivatives, output)
+    columns = [c for c in ("segment", "derivative", "method", "value", "std", "ci_low",
+                           "ci_high", "unit", "identifiable", "note") if c in derivatives]
+    print_frame(derivatives, f"{len(derivatives)} derivatives of {flight.name}", columns)
+    if output:
+        stdout.print(f"wrote {output}")
+
+
+def _chosen_segments(path: Path, table, kind: str | None, axis: str | None):
+    from flightlog.segment import load_segments
+
+    chosen = load_segments(path, float(table.column("time")[-1].as_py()))
+    chosen = chosen[chosen["kind"] != "trim"]
+    if kind:
+        chosen = chosen[chosen["kind"].astype(str) == kind]
+    if axis:
+        chosen = chosen[chosen["axis"] == axis]
+    if chosen.empty:
+        raise FlightLogError(f"{path}: no segment of kind {kind or 'any'} on axis "
+                             f"{axis or 'any'}")
+    return chosen
+
+
+@cli.command("verify")
+@flight_input
+@click.option("--derivatives", "derivatives_path", required=True,
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Derivatives CSV (flightlog estimate); the 'dimensional' column is used.")
+@click.option("--segments", "segments_path", required=True,
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Segments CSV (flightlog segment) of FLIGHT.")
+@click.option("--kind", type=click.Choice(["3211", "doublet", "sweep", "step"]),
+              default="sweep", show_default=True, help="Manoeuvres to predict.")
+@click.option("--axis", type=click.Choice(CONTROLS), help="Only manoeuvres on this control.")
+@click.option("--method", type=click.Choice(["rbfn", "ols"]), default="rbfn",
+              show_default=True, help="Which method's derivatives to use.")
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path),
+              help="PNG of measured against predicted loads.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
+              help="CSV of the Theil coefficient and R^2 per output.")
+def verify_command(flight: Path, mapping: Path | None, aircraft: str | None,
+                   derivatives_path: Path, segments_path: Path, kind: str, axis: str | None,
+                   method: str, plot: Path | None, output: Path | None) -> None:
+    """Predict the loads of FLIGHT's manoeuvres from derivatives; report Theil and R^2."""
+    from flightlog.estimate import load_derivatives
+    from flightlog.verify import plot_verification, verify
+
+    table = open_flight(flight, mapping, aircraft)
+    derivatives = load_derivatives(derivatives_path)
+    chosen = _chosen_segments(segments_path, table, kind, axis)
+    metrics, predictions = verify(table, derivatives, chosen, method)
+    if output:
+        write_csv(metrics, output)
+    if plot:
+        plot_verification(predictions, metrics, plot,
+                          {o: unit_of(table, o) for o in metrics["output"]})
+    print_frame(metrics, f"prediction of {len(chosen)} {kind} segments of {flight.name} "
+                         f"({method} derivatives)")
+    for path in (output, plot):
+        if path:
+            stdout.print(f"wrote {path}")
+
+
 @cli.command()
 @click.option("-o", "--output-dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("out"), show_default=True, help="Folder for what the demo writes.")
@@ -98,10 +300,16 @@ def demo(output_dir: Path) -> None:
     stdout.print(f"wrote {output} ({table.num_rows} rows, {table.num_columns} columns)")
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt  # SIGTERM ends a command like Ctrl-C: outputs are not left half-done
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the CLI and map outcomes to exit codes."""
     args = sys.argv[1:] if argv is None else argv
     verbose = "--verbose" in args
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         cli.main(args=args, prog_name="flightlog", standalone_mode=False)
     except click.exceptions.Exit as exc:

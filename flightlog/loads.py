@@ -26,7 +26,6 @@ References
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from flightlog.aircraft import Aircraft
 
@@ -58,6 +57,8 @@ def savgol_derivative(values: np.ndarray, rate: float, window: float = DERIVATIV
     numpy.ndarray
         The derivative, in ``values``' unit per second.
     """
+    from scipy.signal import savgol_filter  # imported here: scipy.signal takes ~1 s to load
+
     length = max(5, int(round(window * rate)) | 1)
     out = np.full(values.size, np.nan)
     finite = np.concatenate([[False], np.isfinite(values), [False]])

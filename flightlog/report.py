@@ -52,6 +52,7 @@ class IngestReport:
                              else "right")
         for row in self.signals:
             notes = [f"{n} {what}" for n, what in ((row.invalid, "non-finite"),
+                                                  (row.out_of_range, "out of range"),
                                                   (row.out_of_order, "backward steps sorted"),
                                                   (row.duplicates, "repeated stamps averaged"))
                      if n]

@@ -16,6 +16,7 @@ import json
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import pyarrow as pa
 
 from flightlog.errors import SignalNotFoundError
@@ -23,36 +24,41 @@ from flightlog.errors import SignalNotFoundError
 
 @dataclass(frozen=True)
 class Signal:
-    """A canonical flight-table column: its SI unit and what it is."""
+    """A canonical flight-table column: its SI unit, what it is, and its physical bound.
+
+    ``limit`` is the largest magnitude a helicopter can show in that signal; a sample beyond
+    it is a sensor or logging fault, not flight data.
+    """
 
     name: str
     unit: str
     description: str
+    limit: float = float("inf")
 
 
 CANONICAL: dict[str, Signal] = {
     s.name: s
     for s in (
         Signal("time", "s", "time since the first sample"),
-        Signal("u", "m/s", "body-axis velocity, x (forward)"),
-        Signal("v", "m/s", "body-axis velocity, y (right)"),
-        Signal("w", "m/s", "body-axis velocity, z (down)"),
-        Signal("p", "rad/s", "roll rate"),
-        Signal("q", "rad/s", "pitch rate"),
-        Signal("r", "rad/s", "yaw rate"),
-        Signal("phi", "rad", "roll attitude (Euler angle)"),
-        Signal("theta", "rad", "pitch attitude (Euler angle)"),
-        Signal("psi", "rad", "heading (Euler angle)"),
-        Signal("theta0", "rad", "main rotor collective pitch"),
-        Signal("theta1s", "rad", "main rotor longitudinal cyclic pitch"),
-        Signal("theta1c", "rad", "main rotor lateral cyclic pitch"),
-        Signal("theta0tr", "rad", "tail rotor collective pitch"),
-        Signal("ax", "m/s^2", "accelerometer specific force at the CG, x"),
-        Signal("ay", "m/s^2", "accelerometer specific force at the CG, y"),
-        Signal("az", "m/s^2", "accelerometer specific force at the CG, z"),
-        Signal("pdot", "rad/s^2", "roll acceleration"),
-        Signal("qdot", "rad/s^2", "pitch acceleration"),
-        Signal("rdot", "rad/s^2", "yaw acceleration"),
+        Signal("u", "m/s", "body-axis velocity, x (forward)", 150),
+        Signal("v", "m/s", "body-axis velocity, y (right)", 150),
+        Signal("w", "m/s", "body-axis velocity, z (down)", 150),
+        Signal("p", "rad/s", "roll rate", 10),
+        Signal("q", "rad/s", "pitch rate", 10),
+        Signal("r", "rad/s", "yaw rate", 10),
+        Signal("phi", "rad", "roll attitude (Euler angle)", np.pi),
+        Signal("theta", "rad", "pitch attitude (Euler angle)", np.pi),
+        Signal("psi", "rad", "heading (Euler angle)", 4 * np.pi),
+        Signal("theta0", "rad", "main rotor collective pitch", np.pi / 2),
+        Signal("theta1s", "rad", "main rotor longitudinal cyclic pitch", np.pi / 2),
+        Signal("theta1c", "rad", "main rotor lateral cyclic pitch", np.pi / 2),
+        Signal("theta0tr", "rad", "tail rotor collective pitch", np.pi / 2),
+        Signal("ax", "m/s^2", "accelerometer specific force at the CG, x", 200),
+        Signal("ay", "m/s^2", "accelerometer specific force at the CG, y", 200),
+        Signal("az", "m/s^2", "accelerometer specific force at the CG, z", 200),
+        Signal("pdot", "rad/s^2", "roll acceleration", 100),
+        Signal("qdot", "rad/s^2", "pitch acceleration", 100),
+        Signal("rdot", "rad/s^2", "yaw acceleration", 100),
         Signal("X", "N", "aerodynamic and propulsive force, x"),
         Signal("Y", "N", "aerodynamic and propulsive force, y"),
         Signal("Z", "N", "aerodynamic and propulsive force, z"),

@@ -16,6 +16,7 @@ import numpy as np
 
 from flightlog.errors import FlightLogWarning, RecordingError
 from flightlog.readers.raw import RawSignal
+from flightlog.schema import CANONICAL
 
 GAP_FACTOR = 3.0
 
@@ -31,6 +32,7 @@ class AlignmentStats:
     source_rate_hz: float
     samples_in: int
     invalid: int = 0
+    out_of_range: int = 0
     out_of_order: int = 0
     duplicates: int = 0
     gaps: int = 0
@@ -113,10 +115,28 @@ def align(
 def _resample(signal: RawSignal, grid: np.ndarray, gap_factor: float,
               row: AlignmentStats) -> np.ndarray:
     time, values = signal.time, signal.values
-    valid = np.isfinite(values) & np.isfinite(time)
-    row.invalid = int((~valid).sum())
-    time, values = time[valid], values[valid]
-    row.out_of_order = int((np.diff(time) < 0).sum())
+    finite = np.isfinite(values) & np.isfinite(time)
+    limit = CANONICAL[signal.name].limit if signal.name in CANONICAL else np.inf
+    in_range = np.abs(np.where(finite, values, 0.0)) <= limit
+    row.invalid = int((~finite).sum())
+    row.out_of_range = int((finite & ~in_range).sum())
+    if row.out_of_range:
+        warnings.warn(
+            f"signal {signal.name} ({signal.source}): {row.out_of_range} samples beyond the "
+            f"physical bound of {limit:g} {signal.unit} dropped (largest "
+            f"{np.abs(values[finite]).max():g})", FlightLogWarning, stacklevel=3)
+    time, values = time[finite & in_range], values[finite & in_range]
+    if values.size > 1 and np.ptp(values) == 0.0:
+        warnings.warn(f"signal {signal.name} ({signal.source}) is constant at {values[0]:g} "
+                      f"{signal.unit} over the whole record", FlightLogWarning, stacklevel=3)
+    steps = np.diff(time)
+    row.out_of_order = int((steps < 0).sum())
+    if row.out_of_order and -steps.min() > 10.0 * np.median(np.abs(steps)):
+        jump = int(np.argmin(steps))
+        warnings.warn(
+            f"signal {signal.name} ({signal.source}): clock jumps back {-steps[jump]:.3g} s at "
+            f"{time[jump]:.3f} s; samples are sorted by time, so the record overlaps itself there",
+            FlightLogWarning, stacklevel=3)
     order = np.argsort(time, kind="stable")
     time, values = time[order], values[order]
     unique_time, inverse, counts = np.unique(time, return_inverse=True, return_counts=True)

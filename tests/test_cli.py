@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import re
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 from recordings import channel_map_text, write_recording
@@ -124,3 +126,40 @@ def test_console_script_help_lists_units():
     result = subprocess.run([sys.executable, "-m", "flightlog.cli", "ingest", "--help"],
                             capture_output=True, text=True, check=True)
     assert "[Hz]" in result.stdout and "[kg]" in result.stdout
+
+
+def test_disk_full_leaves_no_file_and_one_line(tmp_path, mcap, capsys, monkeypatch):
+    import errno
+
+    import pyarrow.parquet as pq
+
+    def full_disk(table, where, **kwargs):
+        with open(where, "wb") as stream:
+            stream.write(b"PAR1 partial")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(pq, "write_table", full_disk)
+    out = tmp_path / "flight.parquet"
+    code, _, stderr = run(capsys, "ingest", mcap[0], "-o", out, "--map", mcap[1])
+    assert code == 1 and "No space left on device" in stderr
+    assert list(tmp_path.glob("*.parquet*")) == [] and list(tmp_path.glob(".flight*")) == []
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_write_exits_130_and_leaves_nothing(tmp_path, mcap, capsys, monkeypatch,
+                                                        signum):
+    import os
+
+    import pyarrow.parquet as pq
+
+    def interrupted(table, where, **kwargs):
+        with open(where, "wb") as stream:
+            stream.write(b"PAR1 partial")
+        os.kill(os.getpid(), signum)  # Ctrl-C or a kill while the output is half written
+        time.sleep(1.0)
+
+    monkeypatch.setattr(pq, "write_table", interrupted)
+    out = tmp_path / "flight.parquet"
+    code, _, stderr = run(capsys, "ingest", mcap[0], "-o", out, "--map", mcap[1])
+    assert code == 130 and "interrupted" in stderr and "Traceback" not in stderr
+    assert list(tmp_path.glob("*.parquet*")) == [] and list(tmp_path.glob(".flight*")) == []

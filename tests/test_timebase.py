@@ -92,3 +92,27 @@ def test_rate_rounding_and_errors():
     empty = RawSignal("a", np.array([0.0, 1.0]), np.array([np.nan, np.nan]), "", "a", "")
     with pytest.raises(RecordingError, match="holds a single finite sample"):
         align([empty])
+
+
+def test_samples_beyond_physical_bounds_are_dropped_and_counted():
+    raw = signal("p", 100)
+    values = 0.1 * np.sin(raw.time)
+    values[[30, 31]] = 1000.0  # a rate of 1000 rad/s is a sensor fault
+    with pytest.warns(FlightLogWarning, match="2 samples beyond the physical bound of 10 rad/s"):
+        _, aligned, stats = align([RawSignal("p", raw.time, values, "rad/s", "p", "deg/s")])
+    assert stats[0].out_of_range == 2
+    assert np.abs(aligned["p"]).max() < 0.2
+
+
+def test_constant_signal_is_kept_with_a_warning():
+    raw = signal("theta0", 100, f=lambda t: 0.2 + 0 * t)
+    with pytest.warns(FlightLogWarning, match="constant at 0.2"):
+        _, aligned, _ = align([raw])
+    assert_allclose(aligned["theta0"], 0.2)
+
+
+def test_clock_jump_back_is_named():
+    t = np.concatenate([np.arange(0, 5, 0.01), np.arange(3, 6, 0.01)])
+    raw = RawSignal("a", t, np.sin(t), "", "a", "")
+    with pytest.warns(FlightLogWarning, match="clock jumps back 1.99 s at 4.990 s"):
+        align([raw])

@@ -1,0 +1,252 @@
+"""Derivatives from a flight table: the estimator applied to chosen columns, windows or segments.
+
+The estimator (:mod:`estimator`) works on arrays; this module picks the columns, the samples
+(a time window, or the segments of chosen manoeuvres: input span plus free response), and turns
+its numbers into the derivatives engineers quote: forces per unit mass and moments per axis
+inertia as in Padfield [1] and the seed paper (``value``), and dimensional (``dimensional``).
+
+References
+----------
+[1] G. D. Padfield, *Helicopter Flight Dynamics*, 2nd ed., Blackwell, 2007, Sec. 4.2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+import estimator
+from flightlog.aircraft import aircraft_from_dict
+from flightlog.errors import FlightLogError, SignalNotFoundError
+from flightlog.schema import CONTROLS, FORCES, META_AIRCRAFT, MOMENTS, STATES, table_metadata
+from flightlog.schema import unit_of as column_unit
+from flightlog.units import UREG, parse_unit
+
+DEFAULT_INPUTS = STATES + CONTROLS
+DEFAULT_OUTPUTS = FORCES + MOMENTS
+METHODS = ("rbfn", "ols", "both")
+COLUMNS = ["derivative", "output", "input", "value", "std", "ci_low", "ci_high", "dimensional",
+           "unit", "method", "identifiable", "note", "median", "spread"]
+
+
+class EstimationError(FlightLogError, ValueError):
+    """The data cannot support the estimate asked for."""
+
+
+@dataclass
+class Estimate:
+    """Derivatives of one fit, with what the review needs to show how they came about.
+
+    Attributes
+    ----------
+    derivatives : pandas.DataFrame
+        One row per derivative and method (columns ``COLUMNS``).
+    time : numpy.ndarray
+        Times of the samples used. [s]
+    traces : dict of str to numpy.ndarray
+        Delta-method derivative at each sample, normalized like ``value``, by derivative name.
+    fits : dict of str to dict of str to numpy.ndarray
+        Per output, the measured column and each method's prediction at ``time``.
+    """
+
+    derivatives: pd.DataFrame
+    time: np.ndarray
+    traces: dict[str, np.ndarray] = field(default_factory=dict)
+    fits: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+
+
+def sample_mask(time: np.ndarray, window: tuple[float, float] | None = None,
+                segments: pd.DataFrame | None = None) -> np.ndarray:
+    """Samples inside ``window`` [s] and inside any segment's ``t_start..analysis_end`` [s]."""
+    mask = np.ones(time.size, dtype=bool)
+    if window is not None:
+        mask &= (time >= window[0]) & (time <= window[1])
+    if segments is not None:
+        inside = np.zeros(time.size, dtype=bool)
+        for row in segments.itertuples():
+            inside |= (time >= row.t_start) & (time <= row.analysis_end)
+        mask &= inside
+    return mask
+
+
+def estimate_flight(
+    table: pa.Table | pd.DataFrame,
+    *,
+    inputs: Sequence[str] | None = None,
+    outputs: Sequence[str] | None = None,
+    method: str = "rbfn",
+    window: tuple[float, float] | None = None,
+    segments: pd.DataFrame | None = None,
+    seed: int = 0,
+    n_resamples: int = 200,
+    with_fits: bool = False,
+) -> Estimate:
+    """Estimate the derivatives of ``outputs`` by ``inputs`` on the chosen samples.
+
+    Parameters
+    ----------
+    table : pyarrow.Table or pandas.DataFrame
+        Flight table; its ``flightlog.aircraft`` metadata normalizes forces and moments.
+    inputs, outputs : sequence of str, optional
+        Columns; default ``u v w p q r theta0 theta1s theta1c theta0tr`` and ``X Y Z L M N``.
+    method : {"rbfn", "ols", "both"}
+        RBFN delta method, equation-error least squares, or both side by side.
+    window : (float, float), optional
+        Time window. [s]
+    segments : pandas.DataFrame, optional
+        Segments (from :func:`flightlog.segment`) whose spans ``t_start..analysis_end`` are
+        pooled into the fit.
+    seed : int
+        Seed of the network and the bootstrap.
+    n_resamples : int
+        Bootstrap replicates of the uncertainty.
+    with_fits : bool
+        Also predict each output from each method's model (for the review).
+
+    Returns
+    -------
+    Estimate
+
+    Raises
+    ------
+    SignalNotFoundError
+        A column is not in the table.
+    EstimationError
+        Too few samples, or an unknown method.
+    """
+    if method not in METHODS:
+        raise EstimationError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
+    frame = table.to_pandas() if isinstance(table, pa.Table) else table
+    inputs = list(inputs or DEFAULT_INPUTS)
+    outputs = list(outputs or DEFAULT_OUTPUTS)
+    missing = [c for c in ["time", *inputs, *outputs] if c not in frame]
+    if missing:
+        raise SignalNotFoundError(
+            f"flight table has no column {', '.join(missing)} for the estimate "
+            f"(it has: {', '.join(frame.columns)})")
+    time = frame["time"].to_numpy(dtype=float)
+    data = frame[inputs + outputs].to_numpy(dtype=float)
+    mask = sample_mask(time, window, segments) & np.isfinite(data).all(axis=1)
+    if mask.sum() < 5 * (len(inputs) + 1):
+        raise EstimationError(
+            f"only {int(mask.sum())} complete samples in the chosen window and segments, for "
+            f"{len(inputs)} inputs; need at least {5 * (len(inputs) + 1)}")
+    X, Y = data[mask, :len(inputs)], data[mask, len(inputs):]
+    scale, norm_units = _normalization(table, frame, outputs)
+    units = {c: _column_unit(table, c) for c in inputs + outputs}
+
+    results, fits = [], {name: {"measured": Y[:, k]} for k, name in enumerate(outputs)}
+    traces: dict[str, np.ndarray] = {}
+    if method in ("rbfn", "both"):
+        rbfn = estimator.delta_derivatives(
+            X, Y, input_names=inputs, output_names=outputs, output_scale=1.0 / scale,
+            n_resamples=n_resamples, random_state=seed)
+        results.append(rbfn)
+        traces = {name: rbfn.traces[:, i] for i, name in enumerate(rbfn.derivative)}
+        if with_fits:
+            predicted = estimator.RBFN(random_state=seed).fit(X, Y).predict(X)
+            for k, name in enumerate(outputs):
+                fits[name]["rbfn"] = predicted.reshape(len(X), -1)[:, k]
+    if method in ("ols", "both"):
+        ols = estimator.equation_error(X, Y, input_names=inputs, output_names=outputs,
+                                       output_scale=1.0 / scale)
+        results.append(ols)
+        design = np.column_stack([X, np.ones(len(X))])
+        coef = np.linalg.lstsq(design, Y, rcond=None)[0]
+        for k, name in enumerate(outputs):
+            fits[name]["ols"] = design @ coef[:, k]
+    rows = pd.concat([r.to_frame() for r in results], ignore_index=True)
+    per_output = dict(zip(outputs, scale, strict=True))
+    rows["dimensional"] = rows["value"] * rows["output"].map(per_output)
+    rows["unit"] = [
+        _derivative_unit(units[o], norm_units[o], units[i])
+        for o, i in zip(rows["output"], rows["input"], strict=True)]
+    return Estimate(rows[COLUMNS], time[mask], traces, fits)
+
+
+def load_derivatives(path: str | Path) -> pd.DataFrame:
+    """Read a derivatives CSV written by ``flightlog estimate``.
+
+    Raises
+    ------
+    EstimationError
+        Not a CSV, or without the columns the derivatives need.
+    """
+    path = Path(path)
+    try:
+        frame = pd.read_csv(path)
+    except (FileNotFoundError, pd.errors.ParserError, pd.errors.EmptyDataError,
+            UnicodeDecodeError) as exc:
+        raise EstimationError(f"{path}: not a derivatives file: {exc}") from exc
+    missing = {"derivative", "output", "input", "value", "dimensional", "method"} - set(frame)
+    if missing:
+        raise EstimationError(f"{path}: derivatives file lacks column "
+                              f"{', '.join(sorted(missing))}")
+    return frame
+
+
+def estimate(table: pa.Table | pd.DataFrame, **options) -> pd.DataFrame:
+    """The derivative table of :func:`estimate_flight` (same options)."""
+    return estimate_flight(table, **options).derivatives
+
+
+def estimate_per_segment(table: pa.Table | pd.DataFrame, segments: pd.DataFrame,
+                         **options) -> pd.DataFrame:
+    """One derivative row set per segment, with the segment's kind, axis and span."""
+    pieces = []
+    for index, row in enumerate(segments.itertuples()):
+        one = estimate_flight(table, segments=segments.iloc[[index]], **options).derivatives
+        one.insert(0, "segment", index)
+        one.insert(1, "kind", row.kind)
+        one.insert(2, "axis", row.axis)
+        one.insert(3, "t_start", row.t_start)
+        pieces.append(one)
+    return pd.concat(pieces, ignore_index=True)
+
+
+def _normalization(table, frame: pd.DataFrame, outputs: list[str]
+                   ) -> tuple[np.ndarray, dict[str, str]]:
+    """Per output: the divisor of the normalized value, and its unit (kg, kg m^2 or 1)."""
+    aircraft_data = table_metadata(table).get(META_AIRCRAFT) if isinstance(table, pa.Table) \
+        else frame.attrs.get("aircraft")
+    aircraft = aircraft_from_dict(aircraft_data) if aircraft_data else None
+    scale, units = [], {}
+    for name in outputs:
+        if aircraft is not None and name in FORCES:
+            scale.append(aircraft.mass)
+            units[name] = "kg"
+        elif aircraft is not None and name in MOMENTS:
+            scale.append({"L": aircraft.Ixx, "M": aircraft.Iyy, "N": aircraft.Izz}[name])
+            units[name] = "kg m^2"
+        else:
+            scale.append(1.0)
+            units[name] = "dimensionless"
+    return np.array(scale), units
+
+
+def _column_unit(table, column: str) -> str:
+    if isinstance(table, pa.Table):
+        return column_unit(table, column) or "dimensionless"
+    return "dimensionless"
+
+
+def _derivative_unit(output_unit: str, normalizer: str, input_unit: str) -> str:
+    """SI unit of d(output / normalizer) / d(input), radians dropped (``1/s``, ``m/s^2``)."""
+    quantity = UREG.Quantity(1.0, parse_unit(output_unit) / parse_unit(normalizer)
+                             / parse_unit(input_unit)).to_base_units()
+    powers = {UREG.get_symbol(n): p for n, p in quantity.unit_items() if n != "radian"}
+
+    def product(items):
+        return " ".join(n if abs(p) == 1 else f"{n}^{abs(p):g}" for n, p in items)
+
+    numerator = product((n, p) for n, p in powers.items() if p > 0) or "1"
+    below = [(n, p) for n, p in powers.items() if p < 0]
+    if not below:
+        return numerator
+    denominator = product(below)
+    return f"{numerator}/({denominator})" if len(below) > 1 else f"{numerator}/{denominator}"

@@ -1,0 +1,358 @@
+"""Manoeuvre segmentation: find the 3211s, doublets, sweeps, steps and trims in a flight.
+
+Each control axis is examined on its own, in four steps:
+
+1. **Trim reference.** The control is median-filtered over ``smoothing`` seconds against noise,
+   and its local trim is the running median over ``reference_window`` seconds: flight-test
+   inputs are short against the trim around them, or (sweeps) symmetric about it, so the median
+   follows the trim, also when it shifts between manoeuvres.
+2. **Excursions.** Where the control departs from the trim by more than the detection threshold
+   (the larger of ``noise_factor`` times the measured noise and ``min_amplitude``) it is active;
+   active stretches less than ``merge_gap`` apart form one excursion, extended back and forward
+   to where the control leaves the trim before it and settles on the trim after it.
+3. **Pulses.** Inside an excursion the control is cut at half its amplitude into runs of one
+   sign. Widths measured at half amplitude are those of the pilot's intended pulses, whatever
+   the ramps (0.1-0.2 s) at their edges.
+4. **Kinds.** Four alternating runs near 3:2:1:1 make a 3211, two near 1:1 a doublet, one a
+   step, six or more whose half-periods shorten a sweep; anything else is rejected, with the
+   reason.
+
+Trim segments are stretches of at least ``min_trim`` seconds with every control inside its trim
+band and the body rates below ``trim_rate``.
+
+References
+----------
+[1] R. V. Jategaonkar, *Flight Vehicle System Identification*, 2nd ed., AIAA, 2015, Sec. 2.6.
+[2] M. B. Tischler, R. K. Remple, *Aircraft and Rotorcraft System Identification*, 2nd ed.,
+    AIAA, 2012, Sec. 5.7 (frequency sweeps).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+from scipy.ndimage import median_filter
+from scipy.stats import spearmanr
+
+from flightlog.errors import RecordingError, SignalNotFoundError
+from flightlog.schema import CONTROLS
+
+COLUMNS = ["kind", "axis", "t_start", "t_end", "analysis_end", "amplitude", "dt_unit", "f_min",
+           "f_max", "confidence", "reason"]
+PATTERNS = {"3211": np.array([3.0, 2.0, 1.0, 1.0]), "doublet": np.array([1.0, 1.0])}
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Tunable detection settings; the defaults need no tuning for flight-test inputs.
+
+    Parameters
+    ----------
+    smoothing : float
+        Median filter against noise. [s]
+    reference_window : float
+        Running-median window of the trim reference. [s]
+    noise_factor : float
+        Detection threshold in multiples of the measured control noise.
+    min_amplitude : float
+        Smallest input taken as a manoeuvre (off-axis activity stays below it). [rad]
+    merge_gap : float
+        Active stretches closer than this are one excursion. [s]
+    trim_level_window : float
+        Stretch before and after an excursion on which the trim is fitted as a line. [s]
+    ratio_tolerance : float
+        Largest relative error of a pulse width against the 3:2:1:1 or 1:1 pattern.
+    min_sweep_half_cycles : int
+        Fewest half cycles of a sweep.
+    settle_time : float
+        Free response after an input kept for estimation, unless the next input comes first. [s]
+    min_trim : float
+        Shortest trim segment. [s]
+    trim_rate : float
+        Largest body rate in trim. [rad/s]
+    """
+
+    smoothing: float = 0.08
+    reference_window: float = 20.0
+    noise_factor: float = 5.0
+    min_amplitude: float = np.deg2rad(0.3)
+    merge_gap: float = 1.5
+    trim_level_window: float = 2.0
+    ratio_tolerance: float = 0.45
+    min_sweep_half_cycles: int = 6
+    settle_time: float = 5.0
+    min_trim: float = 3.0
+    trim_rate: float = np.deg2rad(2.0)
+
+
+def load_segments(path: str | Path, flight_end: float | None = None) -> pd.DataFrame:
+    """Read a segments CSV written by ``flightlog segment``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV.
+    flight_end : float, optional
+        Duration of the flight the segments are used with; segments outside it are an
+        error (the file belongs to another flight). [s]
+
+    Raises
+    ------
+    RecordingError
+        Missing file, missing columns, or segments that do not fit the flight.
+    """
+    path = Path(path)
+    try:
+        frame = pd.read_csv(path)
+    except (FileNotFoundError, pd.errors.ParserError, pd.errors.EmptyDataError,
+            UnicodeDecodeError) as exc:
+        raise RecordingError(f"{path}: not a segments file: {exc}") from exc
+    missing = [c for c in ("kind", "axis", "t_start", "t_end", "analysis_end") if c not in frame]
+    if missing:
+        raise RecordingError(f"{path}: segments file lacks column {', '.join(missing)}")
+    if flight_end is not None and len(frame):
+        outside = frame[(frame["t_start"] < 0) | (frame["analysis_end"] > flight_end + 1e-6)]
+        if len(outside):
+            raise RecordingError(
+                f"{path}: {len(outside)} segments reach outside the flight (0 to "
+                f"{flight_end:.2f} s), first at {outside['t_start'].iloc[0]:.2f} s: "
+                "is it this flight's segments file?")
+    return frame
+
+
+def segment(table: pa.Table | pd.DataFrame, thresholds: Thresholds | None = None,
+            axes: tuple[str, ...] = CONTROLS, explain: bool = False) -> pd.DataFrame:
+    """Find the manoeuvres of a flight.
+
+    Parameters
+    ----------
+    table : pyarrow.Table or pandas.DataFrame
+        Flight table with ``time`` [s] and the control columns [rad].
+    thresholds : Thresholds, optional
+        Detection settings.
+    axes : tuple of str
+        Controls to examine; those missing from the table are skipped.
+    explain : bool
+        Also return the rejected candidates (``kind`` ``"rejected"``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per manoeuvre, in time order: ``kind``, ``axis``, ``t_start``, ``t_end`` (the
+        input itself) [s], ``analysis_end`` (end of the free response kept) [s], ``amplitude``
+        [rad], ``dt_unit`` [s] (3211, doublet), ``f_min``, ``f_max`` [rad/s] (sweep),
+        ``confidence`` [0-1], and ``reason``: why it was accepted (or rejected).
+    """
+    thresholds = thresholds or Thresholds()
+    frame = table.to_pandas() if isinstance(table, pa.Table) else table
+    if "time" not in frame:
+        raise SignalNotFoundError("flight table has no column time")
+    present = [axis for axis in axes if axis in frame]
+    if not present:
+        raise SignalNotFoundError(
+            f"flight table has none of the controls {', '.join(axes)} to segment")
+    time = frame["time"].to_numpy(dtype=float)
+    rate = 1.0 / float(np.median(np.diff(time)))
+    rows: list[dict] = []
+    bands: dict[str, np.ndarray] = {}
+    for axis in present:
+        found, in_band = _segment_axis(time, frame[axis].to_numpy(dtype=float), rate, axis,
+                                       thresholds)
+        rows += found
+        bands[axis] = in_band
+    manoeuvres = [r for r in rows if r["kind"] != "rejected"]
+    _set_analysis_end(manoeuvres, time[-1], thresholds.settle_time)
+    rows += _trims(time, frame, bands, manoeuvres, thresholds)
+    if not explain:
+        rows = [r for r in rows if r["kind"] != "rejected"]
+    result = pd.DataFrame(rows, columns=COLUMNS)
+    return result.sort_values(["t_start", "axis"], ignore_index=True)
+
+
+def _segment_axis(time: np.ndarray, control: np.ndarray, rate: float, axis: str,
+                  thresholds: Thresholds) -> tuple[list[dict], np.ndarray]:
+    finite = np.isfinite(control)
+    filled = np.interp(time, time[finite], control[finite]) if finite.any() else control
+    smooth = median_filter(filled, size=max(3, int(thresholds.smoothing * rate) | 1),
+                           mode="nearest")
+    reference = median_filter(smooth, size=max(3, int(thresholds.reference_window * rate) | 1),
+                              mode="nearest")
+    noise = 1.4826 * np.median(np.abs(np.diff(filled))) / np.sqrt(2.0)
+    threshold = max(thresholds.noise_factor * noise, thresholds.min_amplitude)
+    band = max(3.0 * noise, 0.5 * threshold)
+    in_band = np.abs(smooth - reference) <= band
+    rows = []
+    window = int(thresholds.trim_level_window * rate)
+    guard = int(0.3 * rate)  # keep the ramp into the excursion out of the trim fit
+    for start, stop in _excursions(np.abs(smooth - reference) > threshold, rate,
+                                   thresholds.merge_gap):
+        # the trim just before and just after, which may differ and drift (a pilot re-trims)
+        trim_before = _trim_line(time, smooth, start - guard - window, start - guard)
+        trim_after = _trim_line(time, smooth, stop + guard, stop + guard + window)
+        while start > 0 and abs(smooth[start - 1] - trim_before(time[start - 1])) > band:
+            start -= 1
+        while stop < smooth.size and abs(smooth[stop] - trim_after(time[stop])) > band:
+            stop += 1
+        before = trim_before(time[start])
+        after = trim_after(time[min(stop, time.size - 1)])
+        in_band[start:stop] = False
+        if abs(after - before) > threshold:
+            rows.append(_classify(time, smooth[start:stop] - before, start, stop, axis,
+                                  thresholds) | {"reason": "step to a new trim level, "
+                                                 f"{after - before:+.4f} rad, not returned"})
+            continue
+        part = smooth[start:stop] - np.linspace(before, after, stop - start)
+        row = _classify(time, part, start, stop, axis, thresholds)
+        if row["amplitude"] < threshold:
+            row |= {"kind": "rejected",
+                    "reason": f"departs {row['amplitude']:.4f} rad from the trim around it, "
+                              f"under the {threshold:.4f} rad threshold (a trim shift?)"}
+        rows.append(row)
+    return rows, in_band
+
+
+def _trim_line(time: np.ndarray, smooth: np.ndarray, first: int, last: int):
+    """The trim over samples ``first:last`` as a straight line in time (a constant if short)."""
+    first, last = max(first, 0), min(last, smooth.size)
+    if last - first < 3:
+        level = float(smooth[min(max(first, 0), smooth.size - 1)])
+        return lambda t: level
+    slope, intercept = np.polyfit(time[first:last], smooth[first:last], 1)
+    return lambda t: float(slope * t + intercept)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Half-open index ranges [start, stop) where ``mask`` is true."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
+def _excursions(active: np.ndarray, rate: float, merge_gap: float) -> list[tuple[int, int]]:
+    merged: list[list[int]] = []
+    for start, stop in _runs(active):
+        if merged and start - merged[-1][1] <= merge_gap * rate:
+            merged[-1][1] = stop
+        else:
+            merged.append([start, stop])
+    return [(a, b) for a, b in merged]
+
+
+def _classify(time: np.ndarray, part: np.ndarray, start: int, stop: int, axis: str,
+              thresholds: Thresholds) -> dict:
+    amplitude = float(np.percentile(np.abs(part), 90))
+    sign = np.sign(part) * (np.abs(part) > 0.5 * amplitude)
+    pulses = sorted((a, b, level) for level in (-1, 1) for a, b in _runs(sign == level))
+    pulses = _merge_same_sign(pulses)
+    t = time[start:stop]
+    widths = np.diff(_pulse_edges(t, part, pulses, 0.5 * amplitude))
+    signs = [s for _, _, s in pulses]
+    alternating = all(a != b for a, b in zip(signs, signs[1:], strict=False))
+    t_end = time[min(stop, time.size - 1)]
+    row = {"kind": "rejected", "axis": axis, "t_start": float(time[start]), "t_end": float(t_end),
+           "analysis_end": float(t_end), "amplitude": amplitude, "dt_unit": np.nan,
+           "f_min": np.nan, "f_max": np.nan, "confidence": 0.0}
+    count = len(widths)
+    if not alternating:
+        return row | {"reason": f"{count} pulses whose signs do not alternate"}
+    for kind, pattern in PATTERNS.items():
+        if count == pattern.size:
+            unit = widths.sum() / pattern.sum()
+            errors = np.abs(widths / unit - pattern) / pattern
+            if errors.max() <= thresholds.ratio_tolerance:
+                return row | {"kind": kind, "dt_unit": float(unit),
+                              "confidence": float(1.0 - errors.mean()),
+                              "reason": f"{count} alternating pulses, widths "
+                                        f"{_ratio(widths / unit)} dt (ideal {_ratio(pattern)})"}
+            return row | {"reason": f"{count} alternating pulses but widths "
+                                    f"{_ratio(widths / unit)} dt, not {_ratio(pattern)}"}
+    if count == 1:
+        return row | {"kind": "step", "confidence": 0.9,
+                      "reason": f"one pulse of {widths[0]:.2f} s"}
+    if count >= thresholds.min_sweep_half_cycles:
+        trend = spearmanr(np.arange(count), widths).statistic
+        if trend < -0.6:
+            # the first and last half cycles may be cut short where the sweep starts and stops
+            omega = np.pi / widths[1:-1]
+            return row | {"kind": "sweep", "f_min": float(np.median(omega[:2])),
+                          "f_max": float(np.median(omega[-2:])),
+                          "confidence": float(min(1.0, -trend)),
+                          "reason": f"{count} half cycles, half-period falling "
+                                    f"{widths[0]:.2f} to {widths[-1]:.2f} s (rank corr. "
+                                    f"{trend:.2f})"}
+        return row | {"reason": f"{count} half cycles whose frequency does not rise "
+                                f"(rank corr. {trend:.2f})"}
+    return row | {"reason": f"{count} alternating pulses fit no pattern"}
+
+
+def _merge_same_sign(pulses: list[tuple[int, int, int]]) -> list[tuple[int, int, int]]:
+    """Join consecutive pulses of one sign: a dip inside a plateau is noise, not a pulse."""
+    merged: list[tuple[int, int, int]] = []
+    for pulse in pulses:
+        if merged and merged[-1][2] == pulse[2]:
+            merged[-1] = (merged[-1][0], pulse[1], pulse[2])
+        else:
+            merged.append(pulse)
+    return merged
+
+
+def _pulse_edges(t: np.ndarray, part: np.ndarray, pulses: list[tuple[int, int, int]],
+                 half: float) -> np.ndarray:
+    """Times of the pulse edges: half amplitude where the input leaves or regains the trim,
+    the zero crossing between pulses of opposite sign. Either is the middle of a ramp, so the
+    widths are the pilot's pulse widths whatever the ramp time."""
+    edges = [_crossing(t, np.abs(part), pulses[0][0], half)]
+    for (_, end, _), (begin, _, _) in zip(pulses, pulses[1:], strict=False):
+        between = part[end - 1:begin + 1]
+        flip = end - 1 + int(np.flatnonzero(np.diff(np.sign(between)) != 0)[0]) + 1
+        edges.append(_crossing(t, part, flip, 0.0))
+    edges.append(_crossing(t, np.abs(part), pulses[-1][1], half))
+    return np.array(edges)
+
+
+def _crossing(t: np.ndarray, values: np.ndarray, index: int, level: float) -> float:
+    """Time where ``values`` crosses ``level`` between samples ``index - 1`` and ``index``."""
+    if index <= 0 or index >= t.size:
+        return float(t[min(max(index, 0), t.size - 1)])
+    a, b = values[index - 1], values[index]
+    if a == b:
+        return float(t[index])
+    fraction = np.clip((level - a) / (b - a), 0.0, 1.0)
+    return float(t[index - 1] + fraction * (t[index] - t[index - 1]))
+
+
+def _ratio(values: np.ndarray) -> str:
+    return ":".join(f"{v:.2g}" for v in values)
+
+
+def _set_analysis_end(manoeuvres: list[dict], end_of_record: float, settle_time: float) -> None:
+    starts = sorted(r["t_start"] for r in manoeuvres)
+    for row in manoeuvres:
+        later = [s for s in starts if s > row["t_end"]]
+        limit = min(later[0] if later else end_of_record, end_of_record)
+        row["analysis_end"] = float(min(row["t_end"] + settle_time, limit))
+
+
+def _trims(time: np.ndarray, frame: pd.DataFrame, bands: dict[str, np.ndarray],
+           manoeuvres: list[dict], thresholds: Thresholds) -> list[dict]:
+    steady = np.logical_and.reduce(list(bands.values()))
+    for name in ("p", "q", "r"):
+        if name in frame:
+            steady &= np.abs(frame[name].to_numpy(dtype=float)) <= thresholds.trim_rate
+    for row in manoeuvres:
+        steady &= ~((time >= row["t_start"]) & (time < row["analysis_end"]))
+    rate = 1.0 / float(np.median(np.diff(time)))
+    rows = []
+    for start, stop in _runs(steady):
+        if (stop - start) / rate >= thresholds.min_trim:
+            rows.append({"kind": "trim", "axis": "all", "t_start": float(time[start]),
+                         "t_end": float(time[stop - 1]), "analysis_end": float(time[stop - 1]),
+                         "amplitude": 0.0, "dt_unit": np.nan, "f_min": np.nan, "f_max": np.nan,
+                         "confidence": 1.0,
+                         "reason": f"controls in their trim band and rates under "
+                                   f"{np.rad2deg(thresholds.trim_rate):.1f} deg/s "
+                                   f"for {(stop - start) / rate:.1f} s"})
+    return rows

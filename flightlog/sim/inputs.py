@@ -1,0 +1,240 @@
+"""Flight-test control inputs as functions of time: 3211, doublet, frequency sweep, step.
+
+Every function takes a time array [s] and returns the control perturbation from trim [rad]
+(or whatever unit ``amplitude`` has); with ``ramp_time`` > 0 each level change is a linear
+ramp of that length instead of a jump, as a pilot or actuator would fly it.
+
+References
+----------
+.. [1] R. V. Jategaonkar, *Flight Vehicle System Identification*, 2nd ed., AIAA, 2015,
+   Sec. 2.6 (DLR modified 3211 and doublet inputs).
+.. [2] M. B. Tischler and R. K. Remple, *Aircraft and Rotorcraft System Identification*,
+   2nd ed., AIAA, 2012, Sec. 5.7 (computer-generated exponential sweep, C1 = 4,
+   C2 = 0.0187).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+SWEEP_C1 = 4.0
+SWEEP_C2 = 0.0187
+
+
+def multistep(
+    t: np.ndarray,
+    levels: Sequence[float],
+    durations: Sequence[float],
+    start: float = 1.0,
+    ramp_time: float = 0.0,
+) -> np.ndarray:
+    """Piecewise-constant input: ``levels[i]`` for ``durations[i]`` seconds from ``start``.
+
+    The signal is zero before ``start`` and after the last plateau.
+    """
+    t = np.asarray(t, dtype=float)
+    edges = start + np.concatenate([[0.0], np.cumsum(durations)])
+    jumps = np.diff(np.concatenate([[0.0], levels, [0.0]]))
+    out = np.zeros_like(t)
+    for edge, jump in zip(edges, jumps, strict=True):
+        if ramp_time > 0.0:
+            out += jump * np.clip((t - edge) / ramp_time, 0.0, 1.0)
+        else:
+            out += jump * (t >= edge)
+    return out
+
+
+def modified_3211(
+    t: np.ndarray,
+    amplitude: float,
+    pulse_width: float,
+    start: float = 1.0,
+    ramp_time: float = 0.0,
+) -> np.ndarray:
+    """DLR modified 3211: plateaus of 3, 2, 1, 1 pulse widths with alternating sign [1].
+
+    Parameters
+    ----------
+    t : array
+        Time. [s]
+    amplitude : float
+        Plateau height (sign of the first plateau). [rad]
+    pulse_width : float
+        Unit time dt of the 3-2-1-1 pattern. [s]
+    start : float
+        Start of the first plateau. [s]
+    ramp_time : float
+        Length of each ramp between plateaus. [s]
+    """
+    return multistep(
+        t,
+        amplitude * np.array([1.0, -1.0, 1.0, -1.0]),
+        pulse_width * np.array([3.0, 2.0, 1.0, 1.0]),
+        start,
+        ramp_time,
+    )
+
+
+def doublet(
+    t: np.ndarray,
+    amplitude: float,
+    pulse_width: float,
+    start: float = 1.0,
+    ramp_time: float = 0.0,
+) -> np.ndarray:
+    """Doublet: +amplitude then -amplitude, each for ``pulse_width`` [s]."""
+    return multistep(t, [amplitude, -amplitude], [pulse_width, pulse_width], start, ramp_time)
+
+
+def step(t: np.ndarray, amplitude: float, start: float = 1.0, ramp_time: float = 0.0):
+    """Step (or ramp of ``ramp_time`` [s]) to ``amplitude`` at ``start`` [s]."""
+    t = np.asarray(t, dtype=float)
+    if ramp_time > 0.0:
+        return amplitude * np.clip((t - start) / ramp_time, 0.0, 1.0)
+    return amplitude * (t >= start)
+
+
+def sweep_frequency(
+    t: np.ndarray, omega_min: float, omega_max: float, sweep_time: float
+) -> np.ndarray:
+    """Tischler's exponential sweep law [2], t measured from the sweep start.
+
+    .. math:: \\omega(t) = \\omega_{min} + K (\\omega_{max} - \\omega_{min}), \\quad
+              K = C_2 (e^{C_1 t / T} - 1), \\quad C_1 = 4, C_2 = 0.0187
+
+    Returns
+    -------
+    numpy.ndarray
+        Instantaneous frequency. [rad/s]
+    """
+    k = SWEEP_C2 * (np.exp(SWEEP_C1 * np.asarray(t, dtype=float) / sweep_time) - 1.0)
+    return omega_min + k * (omega_max - omega_min)
+
+
+def frequency_sweep(
+    t: np.ndarray,
+    amplitude: float,
+    omega_min: float,
+    omega_max: float,
+    sweep_time: float,
+    start: float = 1.0,
+) -> np.ndarray:
+    """Exponential frequency sweep A sin(phase(t)) between trim segments.
+
+    The phase is the exact integral of :func:`sweep_frequency`; the input is zero (trim)
+    before ``start`` and after ``start + sweep_time``.
+
+    Parameters
+    ----------
+    t : array
+        [s]
+    amplitude : float
+        [rad]
+    omega_min, omega_max : float
+        Start and end frequency. [rad/s]
+    sweep_time : float
+        T. [s]
+    start : float
+        [s]
+    """
+    tau = np.asarray(t, dtype=float) - start
+    growth = sweep_time / SWEEP_C1 * (np.exp(SWEEP_C1 * tau / sweep_time) - 1.0) - tau
+    phase = omega_min * tau + (omega_max - omega_min) * SWEEP_C2 * growth
+    inside = (tau >= 0.0) & (tau <= sweep_time)
+    return np.where(inside, amplitude * np.sin(phase), 0.0)
+
+
+def off_axis_activity(
+    amplitude: float,
+    bandwidth: float = 2.0,
+    components: int = 12,
+    random_state: int | np.random.Generator | None = None,
+):
+    """Small random pilot activity on an axis that is meant to be held.
+
+    A sum of ``components`` sines with random frequencies up to ``bandwidth`` [Hz] and random
+    phases, scaled to an RMS of ``amplitude`` [rad]. It is a deterministic function of time,
+    so the integrator can sample it anywhere.
+
+    Returns
+    -------
+    callable
+        ``signal(t) -> array`` [rad].
+    """
+    rng = np.random.default_rng(random_state)
+    frequencies = 2.0 * np.pi * rng.uniform(0.05, bandwidth, components)
+    phases = rng.uniform(0.0, 2.0 * np.pi, components)
+    gain = amplitude * np.sqrt(2.0 / components)
+
+    def signal(t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return gain * np.sin(np.multiply.outer(t, frequencies) + phases).sum(-1)
+
+    return signal
+
+
+@dataclass(frozen=True)
+class Manoeuvre:
+    """One test input in a flight schedule.
+
+    control : theta0, theta1s, theta1c or theta0tr; shape : "3211", "doublet", "step" or
+    "sweep"; start [s]; amplitude [rad]; pulse_width [s] (3211, doublet); ramp_time [s];
+    omega_min, omega_max [rad/s] and sweep_time [s] (sweep).
+    """
+
+    control: str
+    shape: str
+    start: float
+    amplitude: float
+    pulse_width: float = 0.5
+    ramp_time: float = 0.0
+    omega_min: float = 0.3
+    omega_max: float = 12.0
+    sweep_time: float = 60.0
+
+    def signal(self, t: np.ndarray) -> np.ndarray:
+        """The perturbation [rad] at times t [s]."""
+        if self.shape == "3211":
+            return modified_3211(t, self.amplitude, self.pulse_width, self.start, self.ramp_time)
+        if self.shape == "doublet":
+            return doublet(t, self.amplitude, self.pulse_width, self.start, self.ramp_time)
+        if self.shape == "step":
+            return step(t, self.amplitude, self.start, self.ramp_time)
+        if self.shape == "sweep":
+            return frequency_sweep(
+                t, self.amplitude, self.omega_min, self.omega_max, self.sweep_time, self.start
+            )
+        raise ValueError(
+            f"manoeuvre shape must be '3211', 'doublet', 'step' or 'sweep', got {self.shape!r}"
+        )
+
+    def as_dict(self) -> dict:
+        """Plain fields, for a truth file."""
+        return asdict(self)
+
+
+def schedule_inputs(
+    manoeuvres: Sequence[Manoeuvre],
+    off_axis: Mapping[str, Callable[[np.ndarray], np.ndarray]] | None = None,
+) -> dict[str, Callable[[np.ndarray], np.ndarray]]:
+    """Sum a schedule of manoeuvres (and optional off-axis activity) per control.
+
+    Returns
+    -------
+    dict
+        Control name -> ``signal(t)`` [rad], the form :func:`flightlog.sim.simulate.simulate`
+        and :func:`flightlog.sim.linear.simulate_linear` take.
+    """
+    parts: dict[str, list] = {}
+    for manoeuvre in manoeuvres:
+        parts.setdefault(manoeuvre.control, []).append(manoeuvre.signal)
+    for control, activity in (off_axis or {}).items():
+        parts.setdefault(control, []).append(activity)
+
+    def total(signals):
+        return lambda t: np.sum([signal(t) for signal in signals], axis=0)
+
+    return {control: total(signals) for control, signals in parts.items()}

@@ -1,0 +1,95 @@
+"""Write a simulated flight as a logger would: MCAP topics, a channel map and a truth file.
+
+The flight table goes through :func:`flightlog.mcap_writer.write_mcap` (JSON topics at the
+logger's own rates and units, e.g. /ahrs/rates 100 Hz in deg/s, /imu/accel 200 Hz in m/s^2,
+and ``<stem>.map.toml`` beside it); ``<stem>.truth.json`` holds the trim, the derivatives
+at trim and the manoeuvre schedule, so an estimate from the recording can be scored.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from flightlog.mcap_writer import write_mcap
+from flightlog.sim.config import Bo105Config, load_bo105
+from flightlog.sim.inputs import Manoeuvre, schedule_inputs
+from flightlog.sim.linearize import derivatives
+from flightlog.sim.rigid_body import CONTROL_NAMES, STATE_NAMES
+from flightlog.sim.simulate import simulate
+from flightlog.sim.trim import trim
+
+TRUTH_SUFFIX = ".truth.json"
+
+
+def write_recording(
+    frame: pd.DataFrame,
+    path: str | Path,
+    truth: Mapping[str, object],
+) -> tuple[Path, Path]:
+    """Write a flight table as MCAP + channel map, and a truth JSON beside it.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        A simulated flight (:func:`flightlog.sim.simulate.simulate` columns, SI), sampled at
+        least as fast as the fastest topic (200 Hz).
+    path : str or Path
+        The ``.mcap`` file.
+    truth : mapping
+        JSON-serialisable facts about the flight (trim, derivatives, schedule).
+
+    Returns
+    -------
+    (channel map path, truth path)
+    """
+    path = Path(path)
+    signals = {name: frame[name].to_numpy() for name in frame.columns if name != "time"}
+    map_path = write_mcap(frame["time"].to_numpy(), signals, path)
+    truth_path = path.with_name(path.stem + TRUTH_SUFFIX)
+    truth_path.write_text(json.dumps(truth, indent=2))
+    return map_path, truth_path
+
+
+def record_simulated_flight(
+    path: str | Path,
+    speed: float,
+    manoeuvres: Sequence[Manoeuvre],
+    duration: float,
+    config: Bo105Config | None = None,
+) -> tuple[Path, Path]:
+    """Trim, fly a manoeuvre schedule with the nonlinear model and write the recording.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.mcap`` file to write.
+    speed : float
+        Trim speed. [m/s]
+    manoeuvres : sequence of Manoeuvre
+    duration : float
+        [s]
+    config : Bo105Config, optional
+
+    Returns
+    -------
+    (channel map path, truth path)
+    """
+    config = config or load_bo105()
+    point = trim(speed, config)
+    frame = simulate(speed, schedule_inputs(manoeuvres), duration, config=config,
+                     output_rate=200.0)  # fmt: skip
+    truth = {
+        "model": "flightlog.sim level-1 BO 105 (Padfield 2007), nonlinear",
+        "speed_m_s": speed,
+        "trim_state": dict(zip(STATE_NAMES, np.asarray(point.state).tolist(), strict=True)),
+        "trim_controls": dict(zip(CONTROL_NAMES, point.controls.tolist(), strict=True)),
+        "derivatives": derivatives(point, config, "primed"),
+        "derivative_convention": "forces per unit mass; L, N primed (Ixz folded in), M / Iyy",
+        "manoeuvres": [m.as_dict() for m in manoeuvres],
+    }
+    return write_recording(frame, path, truth)

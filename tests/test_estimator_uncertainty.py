@@ -1,0 +1,49 @@
+"""Block bootstrap: building blocks and calibration of the 95 % intervals on simulated data."""
+
+import numpy as np
+import pytest
+from estimator_data import eq6_noise, simulate_bo105
+from numpy.testing import assert_allclose, assert_array_equal
+
+from estimator import delta_derivatives
+from estimator.uncertainty import MAX_CELLS, block_counts, block_length, cell_edges
+
+
+def test_block_length_grows_with_residual_correlation():
+    rng = np.random.default_rng(0)
+    white = rng.standard_normal((4000, 1))
+    coloured = np.convolve(white[:, 0], np.ones(40) / 40, mode="same")[:, None]
+    assert block_length(white) == int(np.ceil(4000 ** (1 / 3)))
+    assert 60 <= block_length(coloured) <= 4000 / 8
+
+
+def test_cells_bound_memory_and_cover_the_record():
+    edges = cell_edges(360_000, 50)
+    assert len(edges) - 1 <= MAX_CELLS
+    assert (edges[0], edges[-1]) == (0, 360_000)
+    assert_array_equal(cell_edges(100, 8), np.append(np.arange(0, 100, 2), 100))
+
+
+def test_circular_blocks_use_every_cell_equally_often():
+    counts = block_counts(40, 5, 4000, np.random.default_rng(1))
+    assert_array_equal(counts.sum(axis=1), 40)
+    assert_allclose(counts.mean(axis=0), 1.0, atol=0.06)
+
+
+@pytest.mark.slow
+def test_95_percent_intervals_cover_the_true_derivatives():
+    """Coverage over 16 seeds x 60 derivatives; noise on the outputs only.
+
+    Noise on the inputs would bias every regression estimate (errors in variables, which no
+    bootstrap reveals); the measured accelerations are the noisy channels here.
+    """
+    covered = []
+    for seed in range(16):
+        record = simulate_bo105(seed, rate=25, noise=0.0)
+        outputs = eq6_noise(record.outputs, 0.05, np.random.default_rng(100 + seed))
+        table = delta_derivatives(record.inputs, outputs, random_state=seed)
+        truth = record.derivatives.ravel()
+        covered.append((table.ci_low <= truth) & (truth <= table.ci_high))
+    coverage = np.mean(covered)
+    # measured: 0.950 (912 of 960 intervals; per seed 0.83-1.00)
+    assert 0.90 <= coverage <= 0.98

@@ -1,0 +1,108 @@
+"""Segmentation against schedules with known manoeuvres."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from manoeuvres import score
+from numpy.testing import assert_allclose
+
+from flightlog import SignalNotFoundError
+from flightlog.segment import Thresholds, segment
+from flightlog.sim.inputs import doublet, frequency_sweep, modified_3211, step
+from flightlog.sim.schedule import random_control_flight
+
+RATE = 100.0
+
+
+def flight(axis_input, axis="theta1s", duration=40.0):
+    t = np.arange(0.0, duration, 1.0 / RATE)
+    frame = {"time": t, "theta0": 0.2 + 0 * t, "theta1s": -0.05 + 0 * t,
+             "theta1c": 0.01 + 0 * t, "theta0tr": 0.1 + 0 * t}
+    frame[axis] = frame[axis] + axis_input(t)
+    return pd.DataFrame(frame)
+
+
+def test_ideal_3211_timing_and_unit():
+    found = segment(flight(lambda t: modified_3211(t, 0.02, 0.5, start=10.0, ramp_time=0.15)))
+    (row,) = found[found["kind"] != "trim"].itertuples()
+    assert (row.kind, row.axis) == ("3211", "theta1s")
+    assert row.t_start == pytest.approx(10.0, abs=0.02)
+    assert row.t_end == pytest.approx(13.65, abs=0.03)  # 7 dt and the last ramp
+    assert row.dt_unit == pytest.approx(0.5, rel=0.01)
+    assert row.amplitude == pytest.approx(0.02, rel=0.01)
+    assert row.analysis_end == pytest.approx(row.t_end + 5.0)
+    assert row.confidence > 0.95
+
+
+def test_doublet_and_step():
+    found = segment(flight(lambda t: doublet(t, -0.03, 0.7, start=5.0, ramp_time=0.1)
+                           + step(t, 0.02, start=20.0, ramp_time=0.1) * (t < 24.0),
+                           axis="theta1c"))
+    manoeuvres = found[found["kind"] != "trim"]
+    assert list(manoeuvres["kind"]) == ["doublet", "step"]
+    assert manoeuvres["dt_unit"].iloc[0] == pytest.approx(0.7, rel=0.01)
+    assert_allclose(manoeuvres[["t_start", "t_end"]].iloc[1], [20.0, 24.0], atol=0.03)
+
+
+def test_sweep_frequencies():
+    found = segment(flight(lambda t: frequency_sweep(t, 0.02, 1.0, 10.0, 40.0, start=5.0),
+                           axis="theta0", duration=60.0))
+    (row,) = found[found["kind"] != "trim"].itertuples()
+    assert row.kind == "sweep"
+    assert_allclose([row.t_start, row.t_end], [5.0, 45.0], atol=0.3)
+    # the first and last half cycles give the frequency range, to within their own spread
+    assert 0.9 < row.f_min < 1.4 and 7.5 < row.f_max < 10.5
+
+
+def test_trim_segments_need_steady_controls_and_small_rates():
+    frame = flight(lambda t: modified_3211(t, 0.02, 0.5, start=10.0))
+    frame["p"] = np.where(frame["time"] > 30.0, 0.1, 0.0)  # rolling from 30 s on: not trim
+    frame["q"] = frame["r"] = 0.0
+    trims = segment(frame).query("kind == 'trim'")
+    assert_allclose(trims[["t_start", "t_end"]].to_numpy(), [[0.0, 10.0], [18.5, 30.0]],
+                    atol=0.1)
+
+
+def test_detection_rate_across_random_schedules():
+    # 40 schedules, 240 manoeuvres: random kinds, axes, timing, amplitudes 0.8-2.5 deg, unit
+    # times 0.3-0.8 s, noise 0-5 %, ramps 0.1-0.2 s, plateaus 20 % off, drifting trim
+    totals = {"truth": 0, "found": 0, "detections": 0, "spurious": 0}
+    for seed in range(40):
+        frame, truth = random_control_flight(seed)
+        for key, value in score(segment(frame), truth).items():
+            totals[key] += value
+    assert totals["truth"] == 240
+    assert totals["found"] / totals["truth"] >= 0.98, totals
+    assert totals["spurious"] / totals["detections"] <= 0.02, totals
+
+
+def test_five_noise_levels_of_five_percent_all_found():
+    totals = {"truth": 0, "found": 0, "detections": 0, "spurious": 0}
+    for seed in range(100, 110):
+        frame, truth = random_control_flight(seed, noise=0.05)
+        for key, value in score(segment(frame), truth).items():
+            totals[key] += value
+    assert totals["found"] == totals["truth"] and totals["spurious"] == 0, totals
+
+
+def test_explain_says_why_a_candidate_is_rejected():
+    three_pulses = lambda t: (step(t, 0.02, 10.0) - 2 * step(t, 0.02, 11.0)  # noqa: E731
+                              + 2 * step(t, 0.02, 12.0) - step(t, 0.02, 13.0))
+    assert segment(flight(three_pulses)).query("kind != 'trim'").empty
+    explained = segment(flight(three_pulses), explain=True)
+    (row,) = explained.query("kind == 'rejected'").itertuples()
+    assert "3 alternating pulses fit no pattern" in row.reason
+
+
+def test_small_off_axis_activity_is_not_a_manoeuvre():
+    wobble = lambda t: np.deg2rad(0.1) * np.sin(2 * np.pi * 0.7 * t)  # noqa: E731
+    assert segment(flight(wobble), explain=True).query("kind != 'trim'").empty
+    # below the default threshold it is seen, and rejected: its frequency does not rise
+    sensitive = segment(flight(wobble), Thresholds(min_amplitude=np.deg2rad(0.05)), explain=True)
+    assert list(sensitive.query("kind != 'trim'")["kind"]) == ["rejected"]
+    assert "does not rise" in sensitive.query("kind == 'rejected'")["reason"].iloc[0]
+
+
+def test_needs_controls():
+    with pytest.raises(SignalNotFoundError, match="none of the controls"):
+        segment(pd.DataFrame({"time": [0.0, 0.1], "p": [0.0, 0.0]}))

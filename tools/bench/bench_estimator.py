@@ -1,0 +1,130 @@
+"""Benchmark: all 60 derivatives (6 outputs x 10 inputs) of a 60 s, 100 Hz record.
+
+Compares ``estimator.delta_derivatives`` (shared hidden layer, closed-form central
+differences, block bootstrap by Gram-matrix reweighting) with a straightforward scikit-learn
+pipeline (StandardScaler + KMeans + Gaussian features + Ridge) fitted per output, perturbed by
+calling ``predict`` at x +/- delta, and bootstrapped by refitting it on circular block
+resamples. The naive bootstrap is timed on a few replicates and scaled to the same count.
+
+Usage::
+
+    python tools/bench/bench_estimator.py            # 60 s record, speed ratio
+    python tools/bench/bench_estimator.py --hour     # also peak memory on a one-hour record
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+from sklearn.cluster import KMeans
+from sklearn.linear_model import Ridge
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import FunctionTransformer, StandardScaler
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests"))
+from estimator_data import INPUTS, OUTPUTS, simulate_bo105  # noqa: E402
+
+from estimator import delta_derivatives, resolve_deltas  # noqa: E402
+from estimator.uncertainty import block_counts, cell_edges  # noqa: E402
+
+N_RESAMPLES = 200
+NAIVE_RESAMPLES = 5
+BLOCK = 50
+
+
+def gaussian(distance: np.ndarray) -> np.ndarray:
+    return np.exp(-(distance**2) / 4.0)
+
+
+def naive_pipeline(seed: int):
+    return make_pipeline(StandardScaler(), KMeans(n_clusters=60, n_init=1, random_state=seed),
+                         FunctionTransformer(gaussian), Ridge(alpha=1e-3))
+
+
+def naive_mean_derivatives(X, Y, deltas, seed):
+    """Fit one pipeline per output, perturb every input, average the central differences."""
+    out = np.empty((Y.shape[1], X.shape[1]))
+    for k in range(Y.shape[1]):
+        model = naive_pipeline(seed).fit(X, Y[:, k])
+        for j, step in enumerate(deltas):
+            plus, minus = X.copy(), X.copy()
+            plus[:, j] += step
+            minus[:, j] -= step
+            out[k, j] = np.mean((model.predict(plus) - model.predict(minus)) / (2 * step))
+    return out
+
+
+def naive_run(X, Y, deltas, n_resamples, seed=0):
+    rng = np.random.default_rng(seed)
+    edges = cell_edges(len(X), BLOCK)
+    counts = block_counts(len(edges) - 1, round(BLOCK / (edges[1] - edges[0])), n_resamples,
+                          rng).astype(int)
+    naive_mean_derivatives(X, Y, deltas, seed)
+    reps = []
+    for row in counts:
+        index = np.concatenate([np.tile(np.arange(lo, hi), k) for lo, hi, k in
+                                zip(edges[:-1], edges[1:], row, strict=True) if k])
+        reps.append(naive_mean_derivatives(X[index], Y[index], deltas, seed))
+    return np.std(reps, axis=0, ddof=1)
+
+
+def timed(function, *args, repeat=1, **kwargs):
+    """Best wall-clock time of ``repeat`` calls (the machine may be shared) and the result."""
+    best = np.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = function(*args, **kwargs)
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hour", action="store_true", help="measure a one-hour record too")
+    args = parser.parse_args()
+
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"Python {platform.python_version()}, numpy {np.__version__}")
+    record = simulate_bo105(0, duration=60.0, rate=100.0)
+    X, Y = record.inputs, record.outputs
+    names = {"input_names": INPUTS, "output_names": OUTPUTS}
+    deltas = resolve_deltas(X, INPUTS)
+
+    delta_derivatives(X[:500], Y[:500], n_resamples=10, random_state=0, **names)  # warm-up
+    ours, table = timed(delta_derivatives, X, Y, n_resamples=N_RESAMPLES, random_state=0,
+                        repeat=3, **names)
+    point, _ = timed(naive_mean_derivatives, X, Y, deltas, 0, repeat=3)
+    few, _ = timed(naive_run, X, Y, deltas, NAIVE_RESAMPLES)
+    naive = point + (few - point) * N_RESAMPLES / NAIVE_RESAMPLES
+    print(f"record: {len(X)} samples x {X.shape[1]} inputs -> {Y.shape[1]} outputs, "
+          f"{len(table)} derivatives, {N_RESAMPLES} bootstrap replicates")
+    print(f"estimator.delta_derivatives: {ours:7.2f} s (point estimates, traces, bootstrap, "
+          f"identifiability)")
+    print(f"naive scikit-learn pipeline: {point:7.2f} s point estimates only; "
+          f"{naive:7.1f} s with {N_RESAMPLES} replicates (timed on {NAIVE_RESAMPLES}, scaled)")
+    print(f"speed-up: {point / ours:.1f}x against the naive point estimates alone, "
+          f"{naive / ours:.0f}x with uncertainty")
+
+    if args.hour:
+        long = simulate_bo105(0, duration=3600.0, rate=100.0)
+        tracemalloc.start()
+        seconds, table = timed(delta_derivatives, long.inputs, long.outputs,
+                               n_resamples=N_RESAMPLES, random_state=0, **names)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        traces = table.traces.nbytes
+        data = long.inputs.nbytes + long.outputs.nbytes
+        print(f"one-hour record ({len(long.inputs)} samples): {seconds:.1f} s, peak memory "
+              f"allocated {peak / 2**20:.0f} MiB, of which {traces / 2**20:.0f} MiB are the "
+              f"returned derivative traces (inputs and outputs: {data / 2**20:.0f} MiB)")
+
+
+if __name__ == "__main__":
+    main()
