@@ -10,21 +10,29 @@ from flightlog.errors import (
     AircraftError,
     ChannelMapError,
     DataLossWarning,
+    EstimationError,
     FlightLogError,
     FlightLogWarning,
     RecordingError,
+    ReviewError,
     SignalNotFoundError,
     UnitError,
+    VerificationError,
 )
 from flightlog.ingest import ingest_report, load_flight, read_flight, write_flight
 
 _LAZY = {
-    "segment": "flightlog.segment",
-    "Thresholds": "flightlog.segment",
-    "load_segments": "flightlog.segment",
-    "estimate": "flightlog.estimate",
-    "estimate_flight": "flightlog.estimate",
-    "verify": "flightlog.verify",
+    "segment": "flightlog.segmentation",
+    "Thresholds": "flightlog.segmentation",
+    "load_segments": "flightlog.segmentation",
+    "estimate": "flightlog.estimation",
+    "estimate_flight": "flightlog.estimation",
+    "estimate_per_segment": "flightlog.estimation",
+    "verify": "flightlog.verification",
+    "write_review": "flightlog.review",
+    "read_derivatives": "flightlog.review",
+    "read_segments": "flightlog.review",
+    "from_estimate": "flightlog.review",
 }
 
 
@@ -37,19 +45,23 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'flightlog' has no attribute {name!r}")
 
 
-__all__ = [
+__all__ = [  # noqa: RUF022 -- the lazy names follow
+    *_LAZY,
     "Aircraft",
     "AircraftError",
     "ChannelMap",
     "ChannelMapError",
     "DataLossWarning",
+    "EstimationError",
     "FlightLogError",
     "FlightLogWarning",
     "RecordingError",
+    "ReviewError",
     "SignalNotFoundError",
     "SignalSpec",
     "TimeSpec",
     "UnitError",
+    "VerificationError",
     "ingest_report",
     "load_aircraft",
     "load_channel_map",

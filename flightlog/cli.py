@@ -14,14 +14,15 @@ import warnings
 from pathlib import Path
 
 import click
+import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, DownloadColumn, Progress, TimeRemainingColumn
 from rich.table import Table
 
+from flightlog.atomic import write_csv
 from flightlog.errors import FlightLogError, FlightLogWarning
 from flightlog.ingest import (
     OUTPUT_FORMATS,
-    atomic_output,
     ingest_report,
     load_flight,
     read_flight,
@@ -33,8 +34,6 @@ from flightlog.schema import CONTROLS, unit_of
 # imported by the commands that use them, so that `flightlog ingest` and --help start fast
 METHODS = ("rbfn", "ols", "both")
 
-REPO = Path(__file__).resolve().parents[1]
-FIXTURES = REPO / "fixtures"
 stdout = Console(width=None if sys.stdout.isatty() else 140)
 stderr = Console(stderr=True)
 
@@ -128,12 +127,6 @@ def print_frame(frame, title: str, columns: list[str] | None = None) -> None:
     stdout.print(table)
 
 
-def write_csv(frame, path: Path) -> None:
-    """Write a DataFrame as CSV atomically."""
-    with atomic_output(path) as temporary:
-        frame.to_csv(temporary, index=False)
-
-
 @cli.command("segment")
 @flight_input
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
@@ -146,7 +139,7 @@ def segment_command(flight: Path, mapping: Path | None, aircraft: str | None,
 
     FLIGHT is a flight table (.parquet, .arrow) or a recording (.mcap with --map, .csv).
     """
-    from flightlog.segment import segment
+    from flightlog.segmentation import segment
 
     found = segment(open_flight(flight, mapping, aircraft), explain=explain)
     if output:
@@ -206,7 +199,7 @@ def estimate_command(flight: Path, mapping: Path | None, aircraft: str | None,
 
     FLIGHT is a flight table (.parquet, .arrow) or a recording (.mcap with --map, .csv).
     """
-    from flightlog.estimate import estimate_flight, estimate_per_segment
+    from flightlog.estimation import estimate_flight, estimate_per_segment
 
     table = open_flight(flight, mapping, aircraft)
     options = {"inputs": _names(inputs), "outputs": _names(outputs), "method": method,
@@ -229,7 +222,7 @@ def estimate_command(flight: Path, mapping: Path | None, aircraft: str | None,
 
 
 def _chosen_segments(path: Path, table, kind: str | None, axis: str | None):
-    from flightlog.segment import load_segments
+    from flightlog.segmentation import load_segments
 
     chosen = load_segments(path, float(table.column("time")[-1].as_py()))
     chosen = chosen[chosen["kind"] != "trim"]
@@ -264,8 +257,8 @@ def verify_command(flight: Path, mapping: Path | None, aircraft: str | None,
                    derivatives_path: Path, segments_path: Path, kind: str, axis: str | None,
                    method: str, plot: Path | None, output: Path | None) -> None:
     """Predict the loads of FLIGHT's manoeuvres from derivatives; report Theil and R^2."""
-    from flightlog.estimate import load_derivatives
-    from flightlog.verify import plot_verification, verify
+    from flightlog.estimation import load_derivatives
+    from flightlog.verification import plot_verification, verify
 
     table = open_flight(flight, mapping, aircraft)
     derivatives = load_derivatives(derivatives_path)
@@ -283,21 +276,153 @@ def verify_command(flight: Path, mapping: Path | None, aircraft: str | None,
             stdout.print(f"wrote {path}")
 
 
+@cli.command("review")
+@flight_input
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Rerun recording to write (.rrd); open it with 'rerun REVIEW.rrd'.")
+@click.option("--derivatives", "derivatives_path",
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Derivatives CSV (flightlog estimate): derivative, output, input, value, "
+                   "ci_low, ci_high, method; std, unit, identifiable, note when present.")
+@click.option("--segments", "segments_path",
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Segments CSV (flightlog segment): kind, axis, t_start, t_end [s]; "
+                   "analysis_end [s], amplitude [rad], dt_unit [s], f_min, f_max [rad/s], "
+                   "confidence when present.")
+@click.option("--estimate", "compute", is_flag=True,
+              help="Segment FLIGHT and estimate on its 3211s (or on the whole flight if it has "
+                   "none) here, and show the derivative traces and fits too.")
+@click.option("--decimate", type=click.IntRange(min=1),
+              help="Keep every N-th sample of every series (a gap if any sample it stands for "
+                   "is null). Default: every sample.")
+def review_command(flight: Path, mapping: Path | None, aircraft: str | None, output: Path,
+                   derivatives_path: Path | None, segments_path: Path | None, compute: bool,
+                   decimate: int | None) -> None:
+    """Write FLIGHT as a Rerun recording that opens on a ready layout.
+
+    Signals by group, manoeuvres, derivatives and documents; FLIGHT is a flight table
+    (.parquet, .arrow) or a recording (.mcap with --map, .csv).
+    """
+    from flightlog.review import from_estimate, write_review
+
+    if output.suffix == "":
+        output = output.with_suffix(".rrd")
+    table = open_flight(flight, mapping, aircraft)
+    extra: dict = {}
+    if compute:
+        if derivatives_path or segments_path:
+            raise click.UsageError("--estimate computes segments and derivatives; "
+                                   "give it without --derivatives and --segments")
+        from flightlog.estimation import estimate_flight
+        from flightlog.segmentation import segment
+
+        found = segment(table)
+        chosen = found[found["kind"] == "3211"]
+        estimate = estimate_flight(table, segments=chosen if len(chosen) else None,
+                                   with_fits=True)
+        extra = {"segments": found, **from_estimate(estimate)}
+    write_review(table, output, derivatives=derivatives_path, segments=segments_path,
+                 decimate=decimate, **extra)
+    stdout.print(f"wrote {output} ({table.num_rows} rows, {table.num_columns - 1} signals); "
+                 f"open it with: rerun {output}")
+
+
+def _input_spec(text: str):
+    """``KIND:CONTROL[:AMPLITUDE_DEG[:UNIT_S]]`` as a manoeuvre shape, control, size, unit."""
+    parts = text.split(":")
+    kinds = ("3211", "doublet", "step", "sweep")
+    if len(parts) < 2 or parts[0] not in kinds or parts[1] not in CONTROLS:
+        raise click.BadParameter(
+            f"{text!r}: expected KIND:CONTROL[:AMPLITUDE_DEG[:UNIT_S]] with KIND one of "
+            f"{', '.join(kinds)} and CONTROL one of {', '.join(CONTROLS)}")
+    try:
+        numbers = [float(p) for p in parts[2:4]]
+    except ValueError as exc:
+        raise click.BadParameter(f"{text!r}: amplitude [deg] and unit [s] are numbers") from exc
+    return parts[0], parts[1], *numbers
+
+
+@cli.command("simulate")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Recording to write: .mcap (six JSON topics at 50-200 Hz, with its channel "
+                   "map) or .csv (100 Hz, unit headers); a .truth.json goes beside it.")
+@click.option("--speed", type=click.FloatRange(0.0, 72.0), default=41.2, show_default=True,
+              help="Trim speed [m/s] (41.2 m/s is 80 kt).")
+@click.option("--input", "inputs", multiple=True, required=True,
+              help="KIND:CONTROL[:AMPLITUDE_DEG[:UNIT_S]], flown in the order given with trim "
+                   "between: KIND 3211, doublet, step or sweep (0.5-12 rad/s over 30 s); "
+                   "CONTROL theta0, theta1s, theta1c or theta0tr; amplitude [deg] (default 1, "
+                   "theta1c 0.5); unit time dt [s] of a 3211 or doublet (default 0.5).")
+@click.option("--model", type=click.Choice(["helisim", "level1-linear", "level1"]),
+              default="level1-linear", show_default=True,
+              help="helisim: linear, Padfield's Helisim derivatives (speeds of 0, 20 ... 140 "
+                   "kt); level1-linear: linear, the level-1 model's derivatives at this speed; "
+                   "level1: the nonlinear level-1 model.")
+@click.option("--noise", type=click.FloatRange(0.0, 1.0), default=0.0, show_default=True,
+              help="Gaussian measurement noise, standard deviation relative to each signal's.")
+@click.option("--turbulence", type=click.FloatRange(0.0), default=0.0, show_default=True,
+              help="Dryden turbulence intensity on u, v, w [m/s].")
+@click.option("--seed", type=int, default=0, show_default=True, help="Noise seed.")
+def simulate_command(output: Path, speed: float, inputs: tuple[str, ...], model: str,
+                     noise: float, turbulence: float, seed: int) -> None:
+    """Fly simulated BO 105 flight-test inputs and write them as a recording."""
+    from flightlog.sim.flights import AMPLITUDE, fly
+    from flightlog.sim.inputs import Manoeuvre
+    from flightlog.sim.recording import write_csv_recording, write_recording, write_truth
+
+    if output.suffix.lower() not in (".mcap", ".csv"):
+        raise click.BadParameter(f"{output}: write .mcap or .csv", param_hint="-o")
+    manoeuvres, start = [], 5.0
+    for text in inputs:
+        kind, control, *numbers = _input_spec(text)
+        amplitude = np.deg2rad(numbers[0]) if numbers else AMPLITUDE[control]
+        unit = numbers[1] if len(numbers) > 1 else 0.5
+        manoeuvre = Manoeuvre(control, kind, start, amplitude, pulse_width=unit,
+                              ramp_time=0.1, omega_min=0.5, omega_max=12.0, sweep_time=30.0)
+        manoeuvres.append(manoeuvre)
+        start = (manoeuvre.end if np.isfinite(manoeuvre.end) else start + 5.0) + 12.0
+    frame, truth = fly(manoeuvres, start, model=model, speed=speed, noise=noise,
+                       turbulence=turbulence, seed=seed)
+    if output.suffix.lower() == ".mcap":
+        written = write_recording(frame, output, truth)
+    else:
+        written = (write_csv_recording(frame.iloc[::2], output), write_truth(truth, output))
+    stdout.print(f"wrote {output} ({frame['time'].iloc[-1]:.1f} s, {len(manoeuvres)} inputs, "
+                 f"model {model}) and {', '.join(str(p) for p in written)}")
+
+
 @cli.command()
 @click.option("-o", "--output-dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("out"), show_default=True, help="Folder for what the demo writes.")
 def demo(output_dir: Path) -> None:
-    """Run the pipeline on the bundled fixture flight and print what it found."""
-    recording = FIXTURES / "demo_flight.mcap"
-    if not recording.is_file():
-        raise FlightLogError(f"{recording}: bundled fixture missing (run tools/make_fixtures.py)")
-    output_dir.mkdir(parents=True, exist_ok=True)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FlightLogWarning)
-        table = read_flight(recording, FIXTURES / "demo_flight.map.toml")
-    output = write_flight(table, output_dir / "demo_flight.parquet")
-    ingest_report(table).render(stdout)
-    stdout.print(f"wrote {output} ({table.num_rows} rows, {table.num_columns} columns)")
+    """Run the whole pipeline on the bundled BO 105 flights and print what it found.
+
+    Ingest the 80 kt 3211 flight, find its manoeuvres, estimate the derivatives on the 3211s
+    (RBFN delta method and least squares, beside the truth), predict the sweep flight's loads
+    from them, and write the review recording.
+    """
+    from flightlog.demo import run_demo
+
+    result = run_demo(output_dir)
+    ingest_report(result.flight).render(stdout)
+    columns = ["kind", "axis", "t_start", "t_end", "analysis_end", "amplitude", "dt_unit",
+               "confidence"]
+    print_frame(result.segments, "segments of the 3211 flight", columns)
+    derivatives = result.derivatives
+    table = derivatives.pivot(index="derivative", columns="method", values="value")
+    table["truth"] = derivatives.groupby("derivative")["truth"].first()
+    truth = table["truth"].where(table["truth"] != 0)  # no relative error of a zero
+    table["rbfn error [%]"] = 100 * (table["rbfn"] - truth).abs() / truth.abs()
+    table["rbfn 95% CI"] = derivatives[derivatives["method"] == "rbfn"].set_index(
+        "derivative").apply(lambda r: f"{r.ci_low:.4g} to {r.ci_high:.4g}", axis=1)
+    table = table.reindex(derivatives["derivative"].drop_duplicates()).reset_index()
+    print_frame(table, "derivatives from the 3211s (forces per unit mass, moments per axis "
+                       "inertia; SI)")
+    print_frame(result.verification, "their prediction of the sweep flight's loads "
+                                     "(perturbations from trim)")
+    for path in result.written:
+        stdout.print(f"wrote {path}")
+    stdout.print(f"open the review with: rerun {result.written[-1]}")
 
 
 def _terminate(signum, frame) -> None:

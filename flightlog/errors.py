@@ -11,6 +11,11 @@ says what was expected and what was found.
      +-- ChannelMapError (ValueError)     the channel map: malformed, unknown topic or field
      +-- UnitError (ValueError)           a unit that is unknown or does not convert
      +-- AircraftError (ValueError)       the aircraft file: mass, inertia tensor
+     +-- EstimationError (ValueError)     too few samples or an unknown method for an estimate
+     +-- VerificationError (ValueError)   derivatives or segments that cannot predict a flight
+     +-- ReviewError (ValueError)         a malformed input of the review export
+     +-- SimulationError (ValueError)     a simulation that cannot be flown as asked
+          +-- TrimError                   the simulator cannot trim (flightlog.sim.trim)
      +-- SignalNotFoundError (KeyError)   a column a stage needs is not in the flight table
 
     FlightLogWarning (UserWarning)        a recoverable oddity, collected into the ingest report
@@ -38,6 +43,22 @@ class UnitError(FlightLogError, ValueError):
 
 class AircraftError(FlightLogError, ValueError):
     """The aircraft description is not physical."""
+
+
+class EstimationError(FlightLogError, ValueError):
+    """The data cannot support the estimate asked for."""
+
+
+class VerificationError(FlightLogError, ValueError):
+    """The derivatives or segments cannot be used to predict the flight."""
+
+
+class ReviewError(FlightLogError, ValueError):
+    """An input of the review export (derivatives, segments, traces, fits) is malformed."""
+
+
+class SimulationError(FlightLogError, ValueError):
+    """A simulated flight cannot be flown as asked (model, speed, inputs)."""
 
 
 class SignalNotFoundError(FlightLogError, KeyError):

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import tempfile
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -18,6 +15,7 @@ import pyarrow.parquet as pq
 
 from flightlog import schema
 from flightlog.aircraft import Aircraft, load_aircraft
+from flightlog.atomic import atomic_output
 from flightlog.channel_map import ChannelMap, load_channel_map
 from flightlog.errors import DataLossWarning, FlightLogWarning, RecordingError
 from flightlog.loads import ACCELERATIONS, DERIVATIVE_WINDOW, compute_loads
@@ -41,6 +39,7 @@ def read_flight(
     gap_factor: float = GAP_FACTOR,
     derivative_window: float = DERIVATIVE_WINDOW,
     progress: Callable[[int], None] | None = None,
+    fast: bool = True,
 ) -> pa.Table:
     """Read an MCAP or CSV recording into a flight table.
 
@@ -64,6 +63,9 @@ def read_flight(
         Window of the differentiator for angular accelerations not recorded. [s]
     progress : callable, optional
         Called with the number of bytes read so far (MCAP).
+    fast : bool
+        Read MCAP files with an index through the columnar fast path (same table as the
+        mcap library's reader, which is used otherwise and wherever the fast path declines).
 
     Returns
     -------
@@ -88,7 +90,7 @@ def read_flight(
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FlightLogWarning)
-        recording = _read(path, mapping, progress)
+        recording = _read(path, mapping, progress, fast)
         if strict and recording.losses:
             raise RecordingError(f"{path}: {recording.losses[0]['what']} "
                                  f"({recording.losses[0].get('detail', '')}); "
@@ -106,15 +108,15 @@ def read_flight(
     return table
 
 
-def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | None
-          ) -> RawRecording:
+def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | None,
+          fast: bool) -> RawRecording:
     if path.stat().st_size == 0:
         raise RecordingError(f"{path}: file is empty")
     suffix = path.suffix.lower()
     with path.open("rb") as stream:
         head = stream.read(len(MAGIC))
     if suffix == ".mcap" or head == MAGIC:
-        return read_mcap(path, mapping, progress)
+        return read_mcap(path, mapping, progress, fast=fast)
     if suffix in (".csv", ".txt", ""):
         return read_csv(path, mapping)
     raise RecordingError(f"{path}: unknown recording format {suffix!r} (expected .mcap or .csv)")
@@ -182,22 +184,6 @@ def _build(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | No
 def ingest_report(table: pa.Table) -> IngestReport:
     """The ingest report stored in a flight table."""
     return IngestReport.from_dict(schema.table_metadata(table)[schema.META_REPORT])
-
-
-@contextlib.contextmanager
-def atomic_output(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it to ``path`` only if the block succeeds."""
-    path = Path(path)
-    descriptor, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part",
-                                             dir=path.parent or Path("."))
-    os.close(descriptor)
-    try:
-        yield Path(temporary)
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(temporary)
-        raise
 
 
 def write_flight(table: pa.Table, path: str | Path) -> Path:

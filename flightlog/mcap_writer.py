@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
+from flightlog.atomic import atomic_output
 from flightlog.schema import CANONICAL
 from flightlog.units import convert
 
@@ -55,6 +56,7 @@ def write_mcap(
     start_time_ns: int = 1_700_000_000 * _NS,
     compression: str = "zstd",
     aircraft: str | None = "bo105",
+    digits: int = 7,
 ) -> Path:
     """Write ``signals`` (SI, sampled at ``time``) as JSON topics; write the map beside it.
 
@@ -74,6 +76,8 @@ def write_mcap(
         ``"zstd"``, ``"lz4"`` or ``"none"``.
     aircraft : str, optional
         Aircraft named in the channel map.
+    digits : int
+        Significant digits written, as a logger's float32 carries about seven.
 
     Returns
     -------
@@ -82,7 +86,7 @@ def write_mcap(
     """
     path = Path(path)
     written = [t for t in topics if all(s in signals for s, _ in t.fields.values())]
-    with path.open("wb") as stream:
+    with atomic_output(path) as temporary, temporary.open("wb") as stream:
         writer = Writer(stream, compression=_COMPRESSION[compression])
         writer.start(profile="", library="flightlog")
         for topic in written:
@@ -98,12 +102,14 @@ def write_mcap(
             }
             for index, stamp in enumerate(stamps):
                 log_time = start_time_ns + int(round(stamp * _NS))
-                payload = {name: float(values[index]) for name, values in columns.items()}
+                payload = ", ".join(f'"{name}": {values[index]:.{digits}g}'
+                                    for name, values in columns.items())
                 writer.add_message(channel_id, log_time=log_time, publish_time=log_time,
-                                   data=json.dumps(payload).encode())
+                                   data=f"{{{payload}}}".encode())
         writer.finish()
     map_path = path.with_name(path.stem + ".map.toml")
-    map_path.write_text(channel_map_toml(written, aircraft))
+    with atomic_output(map_path) as temporary:
+        temporary.write_text(channel_map_toml(written, aircraft))
     return map_path
 
 

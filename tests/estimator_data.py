@@ -1,7 +1,7 @@
 """Simulated flight data with known derivatives, for the estimator tests.
 
 The aircraft is the Helisim BO 105 linear model at 80 kt (Padfield, *Helicopter Flight
-Dynamics*, 2nd ed., 2007, pp. 287-291, as in ``shared/reference/bo105_helisim_[AB].csv``),
+Dynamics*, 2nd ed., 2007, pp. 287-291, through :func:`flightlog.sim.helisim.helisim_matrices`),
 driven by a 3211 on each control in turn plus a little band-limited pilot remnant, so the
 inputs are correlated and band-limited like flight data. The outputs are the six force and
 moment rows of ``[A | B]`` applied to the ten inputs u v w p q r theta0 theta1s theta1c theta0tr
@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
+from flightlog.sim.helisim import helisim_matrices
+
 STATES = ("u", "w", "q", "theta", "v", "p", "phi", "r")
 CONTROLS = ("theta0", "theta1s", "theta1c", "theta0tr")
 INPUTS = ("u", "v", "w", "p", "q", "r") + CONTROLS
@@ -22,26 +24,9 @@ OUTPUTS = ("X", "Y", "Z", "L", "M", "N")
 _OUTPUT_ROW = {"X": "u", "Y": "v", "Z": "w", "L": "p", "M": "q", "N": "r"}
 
 # Padfield 2007, pp. 287-291, 80 kt; rows and columns in STATES order.
-A_80KT = np.array([
-    [-0.0325, -0.0041, 1.5364, -9.8084, -0.0003, 0.0505, 0.0, 0.0],
-    [-0.0394, -0.826, 41.0254, 0.2001, -0.0116, -0.3738, 0.2705, 0.0],
-    [0.0309, 0.0195, -3.9954, 0.0, 0.0029, -0.2254, 0.0, 0.0],
-    [0.0, 0.0, 0.9996, 0.0, 0.0, 0.0, 0.0, 0.0276],
-    [0.0026, 0.007, 0.0519, -0.0054, -0.1259, -1.5838, 9.8046, -40.7909],
-    [-0.0639, 0.1723, 1.1687, 0.0, -0.2812, -13.6124, 0.0, 0.3474],
-    [0.0, 0.0, 0.0006, 0.0, 0.0, 1.0, 0.0, -0.0204],
-    [-0.0347, -0.0153, 0.5476, 0.0, 0.1283, -2.1328, 0.0, -1.1568],
-])
-B_80KT = np.array([
-    [-0.6669, -8.0493, 3.3486, 0.0],
-    [-118.0582, -31.6696, 0.0, 0.0],
-    [17.7191, 46.8384, -17.9056, 0.0],
-    [0.0, 0.0, 0.0, 0.0],
-    [0.0658, -3.0325, -8.4263, 6.3678],
-    [11.3877, -59.909, -169.7559, 7.8245],
-    [0.0, 0.0, 0.0, 0.0],
-    [11.8374, -11.9066, -28.5328, -19.5199],
-])
+_A, _B, _ = helisim_matrices(80)
+A_80KT = _A.loc[list(STATES), list(STATES)].to_numpy()
+B_80KT = _B.loc[list(STATES), list(CONTROLS)].to_numpy()
 
 
 @dataclass(frozen=True)

@@ -1,52 +1,51 @@
 """Regenerate the bundled fixtures in ``fixtures/`` deterministically.
 
-``demo_flight.mcap`` (+ ``demo_flight.map.toml``): 30 s of a logger's recording at 80 kt, six
-JSON topics at 50-200 Hz in degrees, knots and deg/s^2, with sensor noise.
+- ``bo105_80kt_3211.mcap`` (+ ``.map.toml``, ``.truth.json``) and ``bo105_80kt_3211.csv``: the
+  BO 105 at 80 kt (Helisim derivatives, linear aerodynamics, holding pilot), a 3211 on each
+  control in turn, 1 % measurement noise; the MCAP as a logger writes it (six JSON topics at
+  50-200 Hz in degrees, knots and deg/s^2), the CSV at 100 Hz with unit headers.
+- ``bo105_80kt_sweep.mcap`` (+ map, truth): the same aircraft, a 0.5-12 rad/s frequency sweep
+  on each control, for verification; its topics at 50 Hz to keep the file small.
+- ``bo105_trim_sweep.csv``: trim of the level-1 model at 0, 1, ..., 70 m/s.
+
+    python tools/make_fixtures.py
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from flightlog.mcap_writer import LOGGER_TOPICS, write_mcap
+from flightlog.mcap_writer import LOGGER_TOPICS
+from flightlog.sim.flights import fly, input_sequence
+from flightlog.sim.recording import write_csv_recording, write_recording
+from flightlog.sim.trim import trim_sweep
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
-SEED = 20261212
-
-
-def logger_flight(duration: float = 30.0, seed: int = SEED) -> tuple[np.ndarray, dict]:
-    """A smooth manoeuvring flight near 80 kt in SI units, with per-sensor noise, at 1 kHz."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(0.0, duration, 0.001)
-    signals = {}
-    for i, name in enumerate(("p", "q", "r")):
-        omega = 2 * np.pi * (0.2 + 0.07 * i)
-        signals[name] = 0.06 * np.sin(omega * t + i)
-        signals[name + "dot"] = 0.06 * omega * np.cos(omega * t + i)
-    for i, name in enumerate(("phi", "theta", "psi")):
-        signals[name] = 0.05 * np.sin(2 * np.pi * 0.1 * (i + 1) * t) + (0.02, 0.04, 1.0)[i]
-    for i, name in enumerate(("theta0", "theta1s", "theta1c", "theta0tr")):
-        signals[name] = np.deg2rad((12.0, -4.0, 1.0, 6.0)[i]) + 0.01 * np.sin(0.7 * (i + 1) * t)
-    for i, (name, mean) in enumerate((("u", 41.0), ("v", 0.3), ("w", 1.8))):
-        signals[name] = mean + 0.6 * np.sin(2 * np.pi * 0.05 * (i + 1) * t)
-    for i, (name, mean) in enumerate((("ax", 0.3), ("ay", 0.05), ("az", -9.81))):
-        signals[name] = mean + 0.4 * np.sin(2 * np.pi * 0.25 * (i + 1) * t + i)
-    noise = {"p": 1e-3, "q": 1e-3, "r": 1e-3, "phi": 4e-4, "theta": 4e-4, "psi": 4e-4,
-             "u": 0.05, "v": 0.05, "w": 0.05, "ax": 0.02, "ay": 0.02, "az": 0.02,
-             "pdot": 0.01, "qdot": 0.01, "rdot": 0.01,
-             "theta0": 2e-4, "theta1s": 2e-4, "theta1c": 2e-4, "theta0tr": 2e-4}
-    for name, sigma in noise.items():
-        signals[name] = signals[name] + rng.normal(0.0, sigma, t.size)
-    return t, signals
 
 
 def main() -> None:
     FIXTURES.mkdir(exist_ok=True)
-    t, signals = logger_flight()
-    map_path = write_mcap(t, signals, FIXTURES / "demo_flight.mcap", LOGGER_TOPICS)
-    for path in (FIXTURES / "demo_flight.mcap", map_path):
+    written = []
+    frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, noise=0.01, seed=1)
+    # five digits resolve the 1 % noise and keep the files small
+    written += write_recording(frame, FIXTURES / "bo105_80kt_3211.mcap", truth, digits=5)
+    written.append(write_csv_recording(frame.iloc[::2], FIXTURES / "bo105_80kt_3211.csv"))
+    # sweeps are flown larger than 3211s: at their low frequencies the pilot feels little
+    sweeps = input_sequence("sweep", spacing=30.0, omega_min=0.5, omega_max=12.0,
+                            sweep_time=25.0, scale=1.5)
+    frame, truth = fly(sweeps, 125.0, noise=0.01, seed=2, output_rate=200.0)
+    slower = [replace(topic, rate_hz=min(topic.rate_hz, 50.0)) for topic in LOGGER_TOPICS]
+    written += write_recording(frame, FIXTURES / "bo105_80kt_sweep.mcap", truth, digits=5,
+                               topics=slower)
+    sweep = trim_sweep(np.arange(0.0, 71.0, 1.0))
+    path = FIXTURES / "bo105_trim_sweep.csv"
+    sweep.to_csv(path, index=False, float_format="%.9g")
+    written.append(path)
+    for path in [FIXTURES / "bo105_80kt_3211.mcap", FIXTURES / "bo105_80kt_sweep.mcap",
+                 *written]:
         print(f"wrote {path.relative_to(FIXTURES.parent)} ({path.stat().st_size} bytes)")
 
 

@@ -61,6 +61,8 @@ def read_csv(path: str | Path, mapping: ChannelMap | None = None) -> RawRecordin
     start = np.nanmin(time_s) if np.isfinite(time_s).any() else 0.0
     time = time_s - start
     finite_time = np.isfinite(time)
+    every_row = bool(finite_time.all())  # then no signal needs a masked copy
+    kept_time = time if every_row else time[finite_time]  # shared, as MCAP topics share theirs
     signals = []
     for spec in specs:
         try:
@@ -68,8 +70,8 @@ def read_csv(path: str | Path, mapping: ChannelMap | None = None) -> RawRecordin
         except UnitError as exc:
             raise UnitError(f"{path}: {exc}") from exc
         signals.append(
-            RawSignal(spec.name, time[finite_time], values[finite_time], unit, spec.column,
-                      spec.unit)
+            RawSignal(spec.name, kept_time, values if every_row else values[finite_time], unit,
+                      spec.column, spec.unit)
         )
     used = {spec.column for spec in specs} | {time_header}
     inventory = {

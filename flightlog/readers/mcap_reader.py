@@ -1,8 +1,11 @@
 """MCAP recordings through the mcap library and its decoder factories (json, protobuf, ros2).
 
-The file is read front to back with :class:`mcap.reader.NonSeekingReader`, so a recording whose
+A recording with a summary goes through the columnar fast path
+(:mod:`flightlog.readers.mcap_fast`) when it can; every other one, and every one the fast path
+declines, is read front to back with :class:`mcap.reader.NonSeekingReader`, so a recording whose
 writer died (no summary, no footer, a chunk cut short) still yields every message before the
-damage; what was lost is reported as a :class:`~flightlog.errors.DataLossWarning`.
+damage; what was lost is reported as a :class:`~flightlog.errors.DataLossWarning`. The library
+path is the reference: both give identical results.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from flightlog.channel_map import ChannelMap, SignalSpec, parse_field_path
 from flightlog.errors import ChannelMapError, DataLossWarning, FlightLogError, RecordingError
+from flightlog.readers.mcap_fast import NotFast, read_topics
 from flightlog.readers.raw import RawRecording, RawSignal
 from flightlog.units import convert
 
@@ -39,7 +43,9 @@ class JsonDecoderFactory(DecoderFactory):
         return json.loads if message_encoding == "json" else None
 
 
-DECODER_FACTORIES = (JsonDecoderFactory(), ProtobufDecoderFactory(), Ros2DecoderFactory())
+def decoder_factories() -> tuple[DecoderFactory, ...]:
+    """Fresh factories for one file: theirs cache decoders by schema id, which is per file."""
+    return (JsonDecoderFactory(), ProtobufDecoderFactory(), Ros2DecoderFactory())
 
 
 def field_value(message: Any, path: tuple[str | int, ...]) -> Any:
@@ -117,7 +123,8 @@ def _fields_hint(message: Any) -> str:
 
 
 def read_mcap(
-    path: str | Path, mapping: ChannelMap, progress: Callable[[int], None] | None = None
+    path: str | Path, mapping: ChannelMap, progress: Callable[[int], None] | None = None,
+    *, fast: bool = True,
 ) -> RawRecording:
     """Read the mapped signals of an MCAP file.
 
@@ -130,6 +137,9 @@ def read_mcap(
         or a field.
     progress : callable, optional
         Called now and then with the number of bytes read so far.
+    fast : bool
+        Try the columnar fast path first (it gives the same result); ``False`` reads every
+        message through the library's reader and decoders.
 
     Raises
     ------
@@ -141,6 +151,14 @@ def read_mcap(
     path = Path(path)
     if not mapping.signals:
         raise ChannelMapError(f"{path}: an MCAP recording needs a channel map (--map)")
+    if fast:
+        try:
+            columns, found = read_topics(path, mapping, progress)
+        except NotFast:
+            pass
+        else:
+            _check_topics(path, columns, found)
+            return _recording(path, columns, found, [])
     topics = {topic: _TopicSamples(topic, mapping.for_topic(topic)) for topic in mapping.topics()}
     counts: dict[str, int] = {}
     losses: list[dict[str, Any]] = []
@@ -148,6 +166,7 @@ def read_mcap(
     with path.open("rb") as stream:
         _check_magic(stream, path)
         decoders: dict[int, Callable] = {}
+        factories = decoder_factories()
         reader = NonSeekingReader(stream, validate_crcs=True)
         good_offset = 0
         try:
@@ -155,7 +174,7 @@ def read_mcap(
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
                 samples = topics.get(channel.topic)
                 if samples is not None:
-                    decoder = decoders.get(channel.id) or _decoder(path, schema, channel)
+                    decoder = decoders.get(channel.id) or _decoder(path, factories, schema, channel)
                     decoders[channel.id] = decoder
                     decoded = decoder(message.data)
                     samples.add(decoded, _time_ns(mapping, time_path, decoded, message, channel))
@@ -185,13 +204,17 @@ def read_mcap(
         if progress:
             progress(path.stat().st_size)
 
+    _check_topics(path, topics, counts)
+    return _recording(path, topics, counts, losses)
+
+
+def _check_topics(path: Path, topics: dict[str, Any], counts: dict[str, int]) -> None:
     missing = [topic for topic in topics if topic not in counts]
     if missing:
         raise ChannelMapError(
             f"{path}: topic {', '.join(missing)} not in recording "
             f"(it has: {', '.join(sorted(counts)) or 'no messages'})"
         )
-    return _recording(path, topics, counts, losses)
 
 
 def _check_magic(stream: Any, path: Path) -> None:
@@ -203,8 +226,9 @@ def _check_magic(stream: Any, path: Path) -> None:
     stream.seek(0)
 
 
-def _decoder(path: Path, schema: Schema | None, channel: Any) -> Callable:
-    for factory in DECODER_FACTORIES:
+def _decoder(path: Path, factories: tuple[DecoderFactory, ...], schema: Schema | None,
+             channel: Any) -> Callable:
+    for factory in factories:
         decoder = factory.decoder_for(channel.message_encoding, schema)
         if decoder is not None:
             return decoder
@@ -229,9 +253,10 @@ def _time_ns(mapping: ChannelMap, time_path: tuple | None, decoded: Any, message
     return stamp_ns(value, mapping.time.unit, f"topic {channel.topic}")
 
 
-def _recording(path: Path, topics: dict[str, _TopicSamples], counts: dict[str, int],
+def _recording(path: Path, topics: dict[str, Any], counts: dict[str, int],
                losses: list[dict[str, Any]]) -> RawRecording:
-    first = [min(s.time_ns) for s in topics.values() if s.time_ns]
+    """The recording from per-topic samples (``_TopicSamples`` or fast-path ``TopicColumns``)."""
+    first = [int(np.min(s.time_ns)) for s in topics.values() if len(s.time_ns)]
     start_ns = min(first) if first else 0
     signals = []
     for samples in topics.values():

@@ -211,6 +211,13 @@ class Manoeuvre:
             f"manoeuvre shape must be '3211', 'doublet', 'step' or 'sweep', got {self.shape!r}"
         )
 
+    @property
+    def end(self) -> float:
+        """When the input is over (a step never is). [s]"""
+        length = {"3211": 7.0 * self.pulse_width, "doublet": 2.0 * self.pulse_width,
+                  "sweep": self.sweep_time, "step": np.inf}[self.shape]
+        return self.start + length + self.ramp_time
+
     def as_dict(self) -> dict:
         """Plain fields, for a truth file."""
         return asdict(self)

@@ -29,6 +29,7 @@ import pandas as pd
 from flightlog.sim.config import GRAVITY, Bo105Config, load_bo105
 from flightlog.sim.integrate import control_history, flight_frame, rk4, time_grid
 from flightlog.sim.linearize import derivative_names
+from flightlog.sim.pilot import Pilot
 from flightlog.sim.rigid_body import rigid_body_derivative
 
 
@@ -162,6 +163,8 @@ def simulate_linear(
     dt: float = 1.0 / 200.0,
     output_rate: float = 100.0,
     air_velocity: Callable[[np.ndarray], np.ndarray] | None = None,
+    pilot: Pilot | None = None,
+    hands_off: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> pd.DataFrame:
     """Fly control inputs with linear aerodynamics and nonlinear rigid-body equations.
 
@@ -192,6 +195,12 @@ def simulate_linear(
     air_velocity : callable, optional
         Turbulence (n, 3) in body axes [m/s] as a function of time [s]; it enters the
         aerodynamic perturbation only.
+    pilot : Pilot, optional
+        A pilot holding attitude and heading (:mod:`flightlog.sim.pilot`); his control
+        activity is added to ``inputs`` and recorded with them.
+    hands_off : callable, optional
+        ``hands_off(t) -> (n, 4)`` bool: where the pilot leaves a control alone (while he
+        flies an input on it).
 
     Returns
     -------
@@ -205,10 +214,17 @@ def simulate_linear(
     controls = control_history(time, model.trim_controls, inputs)
     gusts = np.zeros((len(time), 3)) if air_velocity is None else air_velocity(time)
 
+    feedback = np.zeros((4, 9)) if pilot is None else pilot.gains(model.jacobian, model.config)
+    holding = np.ones((len(time), 4)) if hands_off is None else ~hands_off(time)
+
+    def flown(x, k):
+        return controls[k] + holding[k] * ((x - model.trim_state) @ feedback.T)
+
     def derivative(x, k):
-        return model.state_derivative(x, controls[k], gusts[k])
+        return model.state_derivative(x, flown(x, k), gusts[k])
 
     states = rk4(derivative, model.trim_state, len(time) - 1, dt)
+    controls = flown(states, np.arange(len(time)))
     force, moment = model.loads(states, controls, gusts)
     xdot = rigid_body_derivative(states, force, moment, model.config)
     return flight_frame(time, states, controls, force, moment, xdot, model.config.mass, decimation)

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from flightlog.mcap_writer import write_mcap
+from flightlog.atomic import atomic_output
+from flightlog.mcap_writer import LOGGER_TOPICS, Topic, write_mcap
 from flightlog.sim.config import Bo105Config, load_bo105
 from flightlog.sim.inputs import Manoeuvre, schedule_inputs
 from flightlog.sim.linearize import derivatives
@@ -30,6 +31,8 @@ def write_recording(
     frame: pd.DataFrame,
     path: str | Path,
     truth: Mapping[str, object],
+    digits: int = 7,
+    topics: Sequence[Topic] = LOGGER_TOPICS,
 ) -> tuple[Path, Path]:
     """Write a flight table as MCAP + channel map, and a truth JSON beside it.
 
@@ -42,6 +45,10 @@ def write_recording(
         The ``.mcap`` file.
     truth : mapping
         JSON-serialisable facts about the flight (trim, derivatives, schedule).
+    digits : int
+        Significant digits of the recorded values.
+    topics : sequence of Topic
+        Logger layout (names, rates, units).
 
     Returns
     -------
@@ -49,10 +56,40 @@ def write_recording(
     """
     path = Path(path)
     signals = {name: frame[name].to_numpy() for name in frame.columns if name != "time"}
-    map_path = write_mcap(frame["time"].to_numpy(), signals, path)
-    truth_path = path.with_name(path.stem + TRUTH_SUFFIX)
-    truth_path.write_text(json.dumps(truth, indent=2))
-    return map_path, truth_path
+    map_path = write_mcap(frame["time"].to_numpy(), signals, path, topics, digits=digits)
+    return map_path, write_truth(truth, path)
+
+
+def write_truth(truth: Mapping[str, object], recording: str | Path) -> Path:
+    """Write the truth JSON beside ``recording`` (``<stem>.truth.json``), atomically."""
+    recording = Path(recording)
+    truth_path = recording.with_name(recording.stem + TRUTH_SUFFIX)
+    with atomic_output(truth_path) as temporary:
+        temporary.write_text(json.dumps(truth, indent=2))
+    return truth_path
+
+
+CSV_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "deg/s", "q": "deg/s", "r": "deg/s",
+             "phi": "deg", "theta": "deg", "psi": "deg", "theta0": "deg", "theta1s": "deg",
+             "theta1c": "deg", "theta0tr": "deg", "ax": "m/s^2", "ay": "m/s^2", "az": "m/s^2",
+             "pdot": "deg/s^2", "qdot": "deg/s^2", "rdot": "deg/s^2"}
+
+
+def write_csv_recording(frame: pd.DataFrame, path: str | Path) -> Path:
+    """Write the measured signals of a simulated flight as a CSV with ``name [unit]`` headers.
+
+    Angles go out in degrees, as flight-test CSVs usually carry them; the loads are left out
+    (they come back from the accelerations when the CSV is ingested with an aircraft).
+    """
+    path = Path(path)
+    columns = {"time [s]": frame["time"].to_numpy()}
+    for name, unit in CSV_UNITS.items():
+        if name in frame:
+            values = frame[name].to_numpy()
+            columns[f"{name} [{unit}]"] = np.rad2deg(values) if "deg" in unit else values
+    with atomic_output(path) as temporary:
+        pd.DataFrame(columns).to_csv(temporary, index=False, float_format="%.7g")
+    return path
 
 
 def record_simulated_flight(

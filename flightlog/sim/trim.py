@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import root
 
-from flightlog.errors import FlightLogError
+from flightlog.errors import SimulationError
 from flightlog.sim.config import RHO_SEA_LEVEL, Bo105Config, load_bo105
 from flightlog.sim.model import aero_loads, state_derivative
 from flightlog.sim.rigid_body import CONTROL_NAMES, STATE_NAMES
@@ -29,7 +29,7 @@ _STEP = 1e-6  # [rad] central-difference step of the trim Jacobian
 _TOLERANCE = 1e-12
 
 
-class TrimError(FlightLogError, ValueError):
+class TrimError(SimulationError):
     """The trim equations did not converge (for example a speed the model cannot reach)."""
 
 

@@ -17,10 +17,8 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import sys
 import time
 import tracemalloc
-from pathlib import Path
 
 import numpy as np
 from sklearn.cluster import KMeans
@@ -28,11 +26,12 @@ from sklearn.linear_model import Ridge
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import FunctionTransformer, StandardScaler
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests"))
-from estimator_data import INPUTS, OUTPUTS, simulate_bo105  # noqa: E402
-
-from estimator import delta_derivatives, resolve_deltas  # noqa: E402
-from estimator.uncertainty import block_counts, cell_edges  # noqa: E402
+from estimator import delta_derivatives, resolve_deltas
+from estimator.uncertainty import block_counts, cell_edges
+from flightlog.estimation import DEFAULT_INPUTS as INPUTS
+from flightlog.estimation import DEFAULT_OUTPUTS as OUTPUTS
+from flightlog.schema import CONTROLS
+from flightlog.sim.flights import fly, input_sequence
 
 N_RESAMPLES = 200
 NAIVE_RESAMPLES = 5
@@ -75,6 +74,15 @@ def naive_run(X, Y, deltas, n_resamples, seed=0):
     return np.std(reps, axis=0, ddof=1)
 
 
+def simulated_record(duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """The BO 105 at 80 kt (Helisim), 3211s on each control in turn every 15 s, 5 % noise,
+    100 Hz: inputs u..theta0tr and outputs X..N."""
+    count = int(duration // 15.0)
+    schedule = input_sequence("3211", controls=CONTROLS * (count // 4 + 1), spacing=15.0)
+    frame, _ = fly(schedule[:count], duration, noise=0.05, output_rate=100.0)
+    return frame[list(INPUTS)].to_numpy(), frame[list(OUTPUTS)].to_numpy()
+
+
 def timed(function, *args, repeat=1, **kwargs):
     """Best wall-clock time of ``repeat`` calls (the machine may be shared) and the result."""
     best = np.inf
@@ -92,8 +100,7 @@ def main() -> None:
 
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, numpy {np.__version__}")
-    record = simulate_bo105(0, duration=60.0, rate=100.0)
-    X, Y = record.inputs, record.outputs
+    X, Y = simulated_record(60.0)
     names = {"input_names": INPUTS, "output_names": OUTPUTS}
     deltas = resolve_deltas(X, INPUTS)
 
@@ -113,15 +120,15 @@ def main() -> None:
           f"{naive / ours:.0f}x with uncertainty")
 
     if args.hour:
-        long = simulate_bo105(0, duration=3600.0, rate=100.0)
+        long_X, long_Y = simulated_record(3600.0)
         tracemalloc.start()
-        seconds, table = timed(delta_derivatives, long.inputs, long.outputs,
+        seconds, table = timed(delta_derivatives, long_X, long_Y,
                                n_resamples=N_RESAMPLES, random_state=0, **names)
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         traces = table.traces.nbytes
-        data = long.inputs.nbytes + long.outputs.nbytes
-        print(f"one-hour record ({len(long.inputs)} samples): {seconds:.1f} s, peak memory "
+        data = long_X.nbytes + long_Y.nbytes
+        print(f"one-hour record ({len(long_X)} samples): {seconds:.1f} s, peak memory "
               f"allocated {peak / 2**20:.0f} MiB, of which {traces / 2**20:.0f} MiB are the "
               f"returned derivative traces (inputs and outputs: {data / 2**20:.0f} MiB)")
 

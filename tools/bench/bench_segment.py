@@ -16,7 +16,7 @@ import time
 import pandas as pd
 
 from flightlog.schema import CONTROLS
-from flightlog.segment import Thresholds, segment
+from flightlog.segmentation import Thresholds, segment
 from flightlog.sim.schedule import RATE, random_control_flight
 
 

@@ -22,7 +22,7 @@ import pyarrow as pa
 
 import estimator
 from flightlog.aircraft import aircraft_from_dict
-from flightlog.errors import FlightLogError, SignalNotFoundError
+from flightlog.errors import EstimationError, SignalNotFoundError
 from flightlog.schema import CONTROLS, FORCES, META_AIRCRAFT, MOMENTS, STATES, table_metadata
 from flightlog.schema import unit_of as column_unit
 from flightlog.units import UREG, parse_unit
@@ -30,12 +30,16 @@ from flightlog.units import UREG, parse_unit
 DEFAULT_INPUTS = STATES + CONTROLS
 DEFAULT_OUTPUTS = FORCES + MOMENTS
 METHODS = ("rbfn", "ols", "both")
+NOISE_LAG = 0.1  # [s] over which flight motion stays correlated and sensor noise does not
+# The derivatives that dominate the BO 105's response at 80 kt (Padfield 2007, Sec. 4.3): the
+# damping and stiffness of each axis, the main couplings, and each control's primary effect.
+PRIMARY = ("X_u", "X_w", "X_q", "X_theta1s", "Y_v", "Y_p", "Y_theta1c", "Y_theta0tr",
+           "Z_u", "Z_w", "Z_theta0", "Z_theta1s", "L_v", "L_p", "L_q", "L_theta1c",
+           "L_theta1s", "M_u", "M_w", "M_q", "M_theta0", "M_theta1s", "N_v", "N_r",
+           "N_theta0tr")
 COLUMNS = ["derivative", "output", "input", "value", "std", "ci_low", "ci_high", "dimensional",
            "unit", "method", "identifiable", "note", "median", "spread"]
 
-
-class EstimationError(FlightLogError, ValueError):
-    """The data cannot support the estimate asked for."""
 
 
 @dataclass
@@ -161,6 +165,11 @@ def estimate_flight(
         for k, name in enumerate(outputs):
             fits[name]["ols"] = design @ coef[:, k]
     rows = pd.concat([r.to_frame() for r in results], ignore_index=True)
+    lag = max(1, int(round(NOISE_LAG / float(np.median(np.diff(time[mask]))))))
+    for name, reason in _noise_only(X, inputs, lag).items():
+        chosen = (rows["input"] == name) & rows["identifiable"]
+        rows.loc[chosen, "identifiable"] = False
+        rows.loc[chosen, "note"] = reason
     per_output = dict(zip(outputs, scale, strict=True))
     rows["dimensional"] = rows["value"] * rows["output"].map(per_output)
     rows["unit"] = [
@@ -180,14 +189,32 @@ def load_derivatives(path: str | Path) -> pd.DataFrame:
     path = Path(path)
     try:
         frame = pd.read_csv(path)
-    except (FileNotFoundError, pd.errors.ParserError, pd.errors.EmptyDataError,
-            UnicodeDecodeError) as exc:
-        raise EstimationError(f"{path}: not a derivatives file: {exc}") from exc
-    missing = {"derivative", "output", "input", "value", "dimensional", "method"} - set(frame)
+    except FileNotFoundError as exc:
+        raise EstimationError(f"{path}: no such derivatives file") from exc
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise EstimationError(f"{path}: not a derivatives CSV: {exc}") from exc
+    missing = {"derivative", "output", "input", "value", "method"} - set(frame)
     if missing:
         raise EstimationError(f"{path}: derivatives file lacks column "
                               f"{', '.join(sorted(missing))}")
     return frame
+
+
+def _noise_only(X: np.ndarray, inputs: list[str], lag: int, min_autocorrelation: float = 0.3
+                ) -> dict[str, str]:
+    """Inputs that move only by measurement noise, by name, with the reason.
+
+    Flight motion is smooth: an excited input is still strongly correlated with itself
+    ``NOISE_LAG`` (0.1 s, ``lag`` samples) later, while sensor noise, even interpolated from a
+    slower topic, is not. An input whose autocorrelation at that lag is below
+    ``min_autocorrelation`` carries no excitation the derivative could be read from.
+    """
+    centred = X - X.mean(axis=0)
+    power = (centred**2).sum(axis=0)
+    correlation = (centred[lag:] * centred[:-lag]).sum(axis=0) / np.where(power > 0, power, 1)
+    return {name: f"input {name} moves only by noise (autocorrelation {r:.2f} at "
+                  f"{NOISE_LAG:g} s < {min_autocorrelation:g}): no excitation"
+            for name, r in zip(inputs, correlation, strict=True) if r < min_autocorrelation}
 
 
 def estimate(table: pa.Table | pd.DataFrame, **options) -> pd.DataFrame:

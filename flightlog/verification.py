@@ -24,14 +24,11 @@ import pyarrow as pa
 from matplotlib.figure import Figure
 
 from estimator import r2_score, theil_inequality
-from flightlog.errors import FlightLogError, SignalNotFoundError
-from flightlog.ingest import atomic_output
+from flightlog.atomic import atomic_output
+from flightlog.errors import SignalNotFoundError, VerificationError
 
 TRIM_BEFORE = 1.0  # [s] of trim before a segment that set its reference
 
-
-class VerificationError(FlightLogError, ValueError):
-    """The derivatives or segments cannot be used to predict the flight."""
 
 
 def predict_segment(frame: pd.DataFrame, derivatives: pd.DataFrame, segment) -> pd.DataFrame:
@@ -61,7 +58,7 @@ def predict_segment(frame: pd.DataFrame, derivatives: pd.DataFrame, segment) -> 
     if missing:
         raise SignalNotFoundError(f"flight table has no column {', '.join(missing)} "
                                   "that the derivatives need")
-    trim = frame.loc[before, columns].median()
+    trim = frame.loc[before, columns].mean()  # the mean, being linear, keeps F_trim = F(x_trim)
     out = {"time": time[inside]}
     for output, rows in derivatives.groupby("output", sort=False):
         measured = frame.loc[inside, output].to_numpy() - trim[output]

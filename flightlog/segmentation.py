@@ -68,6 +68,11 @@ class Thresholds:
         Largest relative error of a pulse width against the 3:2:1:1 or 1:1 pattern.
     min_sweep_half_cycles : int
         Fewest half cycles of a sweep.
+    off_axis_ratio : float
+        A candidate overlapping an input on another axis is off-axis activity when its size,
+        relative to the largest input on its own axis, is below this fraction of the other's.
+    retrim_time : float
+        A step starting this soon after another input is the pilot re-trimming. [s]
     settle_time : float
         Free response after an input kept for estimation, unless the next input comes first. [s]
     min_trim : float
@@ -84,6 +89,8 @@ class Thresholds:
     trim_level_window: float = 2.0
     ratio_tolerance: float = 0.45
     min_sweep_half_cycles: int = 6
+    off_axis_ratio: float = 0.6
+    retrim_time: float = 3.0
     settle_time: float = 5.0
     min_trim: float = 3.0
     trim_rate: float = np.deg2rad(2.0)
@@ -107,10 +114,11 @@ def load_segments(path: str | Path, flight_end: float | None = None) -> pd.DataF
     """
     path = Path(path)
     try:
-        frame = pd.read_csv(path)
-    except (FileNotFoundError, pd.errors.ParserError, pd.errors.EmptyDataError,
-            UnicodeDecodeError) as exc:
-        raise RecordingError(f"{path}: not a segments file: {exc}") from exc
+        frame = pd.read_csv(path, dtype={"kind": str, "axis": str})
+    except FileNotFoundError as exc:
+        raise RecordingError(f"{path}: no such segments file") from exc
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise RecordingError(f"{path}: not a segments CSV: {exc}") from exc
     missing = [c for c in ("kind", "axis", "t_start", "t_end", "analysis_end") if c not in frame]
     if missing:
         raise RecordingError(f"{path}: segments file lacks column {', '.join(missing)}")
@@ -164,6 +172,7 @@ def segment(table: pa.Table | pd.DataFrame, thresholds: Thresholds | None = None
                                        thresholds)
         rows += found
         bands[axis] = in_band
+    _reject_off_axis(rows, thresholds.off_axis_ratio, thresholds.retrim_time)
     manoeuvres = [r for r in rows if r["kind"] != "rejected"]
     _set_analysis_end(manoeuvres, time[-1], thresholds.settle_time)
     rows += _trims(time, frame, bands, manoeuvres, thresholds)
@@ -190,9 +199,16 @@ def _segment_axis(time: np.ndarray, control: np.ndarray, rate: float, axis: str,
     guard = int(0.3 * rate)  # keep the ramp into the excursion out of the trim fit
     for start, stop in _excursions(np.abs(smooth - reference) > threshold, rate,
                                    thresholds.merge_gap):
-        # the trim just before and just after, which may differ and drift (a pilot re-trims)
-        trim_before = _trim_line(time, smooth, start - guard - window, start - guard)
-        trim_after = _trim_line(time, smooth, stop + guard, stop + guard + window)
+        # the trim just before and just after, which may differ and drift (a pilot re-trims),
+        # fitted where the control is back near the running reference
+        outside = np.abs(smooth - reference) > band
+        first, last = start, stop
+        while first > 0 and outside[first - 1]:
+            first -= 1
+        while last < smooth.size and outside[last]:
+            last += 1
+        trim_before = _trim_line(time, smooth, first - guard - window, first - guard)
+        trim_after = _trim_line(time, smooth, last + guard, last + guard + window)
         while start > 0 and abs(smooth[start - 1] - trim_before(time[start - 1])) > band:
             start -= 1
         while stop < smooth.size and abs(smooth[stop] - trim_after(time[stop])) > band:
@@ -326,6 +342,37 @@ def _crossing(t: np.ndarray, values: np.ndarray, index: int, level: float) -> fl
 
 def _ratio(values: np.ndarray) -> str:
     return ":".join(f"{v:.2g}" for v in values)
+
+
+def _reject_off_axis(rows: list[dict], ratio: float, retrim_time: float) -> None:
+    """Reject what the pilot does to hold or re-trim the aircraft around an input.
+
+    Each candidate's amplitude is measured against the largest input on its own axis; of two
+    that overlap in time on different axes, the one below ``ratio`` of the other's relative
+    size is the pilot holding that axis (or the aircraft's coupling), not a test input. And a
+    step is flown from trim: one that starts during another input, or within ``retrim_time``
+    after it, is the pilot re-trimming, on that axis or another.
+    """
+    candidates = [r for r in rows if r["kind"] != "rejected"]
+    largest: dict[str, float] = {}
+    for row in candidates:
+        largest[row["axis"]] = max(largest.get(row["axis"], 0.0), row["amplitude"])
+    relative = [row["amplitude"] / largest[row["axis"]] for row in candidates]
+    for row, size in zip(candidates, relative, strict=True):
+        for other, other_size in zip(candidates, relative, strict=True):
+            if other is row or other["kind"] == "rejected":
+                continue
+            overlap = (other["axis"] != row["axis"] and other["t_start"] < row["t_end"]
+                       and row["t_start"] < other["t_end"])
+            retrim = (row["kind"] == "step"
+                      and other["t_start"] < row["t_start"] < other["t_end"] + retrim_time)
+            if retrim or (overlap and size < ratio * other_size):
+                why = "re-trim" if retrim else "off-axis activity"
+                row["reason"] = (f"{row['kind']} at {size:.0%} of this axis' largest input, "
+                                 f"during or just after the {other['kind']} on "
+                                 f"{other['axis']}: {why} ({row['reason']})")
+                row["kind"] = "rejected"
+                break
 
 
 def _set_analysis_end(manoeuvres: list[dict], end_of_record: float, settle_time: float) -> None:

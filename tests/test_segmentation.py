@@ -7,7 +7,7 @@ from manoeuvres import score
 from numpy.testing import assert_allclose
 
 from flightlog import SignalNotFoundError
-from flightlog.segment import Thresholds, segment
+from flightlog.segmentation import Thresholds, segment
 from flightlog.sim.inputs import doublet, frequency_sweep, modified_3211, step
 from flightlog.sim.schedule import random_control_flight
 
@@ -106,3 +106,40 @@ def test_small_off_axis_activity_is_not_a_manoeuvre():
 def test_needs_controls():
     with pytest.raises(SignalNotFoundError, match="none of the controls"):
         segment(pd.DataFrame({"time": [0.0, 0.1], "p": [0.0, 0.0]}))
+
+
+@pytest.mark.slow
+def test_detection_on_flights_flown_by_the_simulator():
+    # the BO 105 (Helisim, 80 kt) flown by the holding pilot, whose activity on the other axes
+    # is in the recorded controls; random kinds, axes, order, timing, sizes, units, noise 0-5 %
+    from flightlog.sim.flights import AMPLITUDE, fly
+    from flightlog.sim.inputs import Manoeuvre
+
+    totals = {"truth": 0, "found": 0, "detections": 0, "spurious": 0}
+    for seed in range(12):
+        rng = np.random.default_rng(1000 + seed)
+        schedule, start, rows = [], 5.0, []
+        for _ in range(6):
+            kind = str(rng.choice(["3211", "doublet", "sweep", "step"], p=[0.4, 0.3, 0.15, 0.15]))
+            control = str(rng.choice(["theta0", "theta1s", "theta1c", "theta0tr"]))
+            manoeuvre = Manoeuvre(
+                control, kind, start, AMPLITUDE[control] * rng.uniform(0.8, 1.6)
+                * rng.choice([-1, 1]), pulse_width=rng.uniform(0.3, 0.8),
+                ramp_time=rng.uniform(0.1, 0.2), omega_min=0.6, omega_max=10.0,
+                sweep_time=20.0)
+            end = manoeuvre.end if kind != "step" else start + 3.0
+            if kind == "step":  # a step held 3 s, then back to trim
+                back = Manoeuvre(control, "step", end, -manoeuvre.amplitude,
+                                 ramp_time=manoeuvre.ramp_time)
+                schedule.append(back)
+                end += manoeuvre.ramp_time
+            schedule.append(manoeuvre)
+            rows.append({"kind": kind, "axis": control, "t_start": start, "t_end": end})
+            start = end + rng.uniform(8.0, 12.0)
+        frame, _ = fly(schedule, start, noise=rng.uniform(0.0, 0.05), seed=seed,
+                       output_rate=100.0)
+        for key, value in score(segment(frame), pd.DataFrame(rows)).items():
+            totals[key] += value
+    assert totals["truth"] == 72
+    assert totals["found"] / totals["truth"] >= 0.98, totals
+    assert totals["spurious"] / totals["detections"] <= 0.02, totals

@@ -1,0 +1,156 @@
+"""Derivatives over time (delta-method traces, estimates, intervals) and model fits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import rerun as rr
+
+from flightlog import schema
+from flightlog.review import paths
+from flightlog.review.inputs import DERIVATIVE_COLUMNS, Series
+from flightlog.review.series import (
+    Timebase,
+    as_float_array,
+    break_at_jumps,
+    decimate,
+    send_scalars,
+)
+
+TRACE_COLOR = (31, 119, 180)
+ESTIMATE_COLORS = {"rbfn": (255, 127, 14), "ols": (44, 160, 44)}
+INTERVAL_COLOR = (150, 150, 150)
+MEASURED_COLOR = (90, 90, 90)
+
+
+def estimate_name(method: str) -> str:
+    """Child entity of a derivative holding the estimate of ``method``: the trace ``mean``
+    for the delta method (``rbfn``), else the method's name."""
+    return "mean" if method == "rbfn" else method
+
+
+def interval_name(method: str) -> str:
+    """Child entity holding the confidence interval (two series) of ``method``'s estimate."""
+    return "ci" if method == "rbfn" else f"{method}_ci"
+
+
+def _label(name: str, unit: str) -> str:
+    return f"{name} [{unit}]" if unit else name
+
+
+def send_derivatives(recording: rr.RecordingStream, frame: pd.DataFrame | None,
+                     traces: dict[str, Series], timebase: Timebase, span: tuple[float, float],
+                     step: int | None) -> dict[str, list[str]]:
+    """Log trace, estimates and intervals of every derivative; return names by output.
+
+    Each estimate is a constant line over the time its trace covers (the flight if there is
+    no trace). A trace without an ``rbfn`` row gets its NaN-ignoring mean as the estimate, and
+    without any row its output is read from its name, ``{output}_{input}``.
+    """
+    if frame is None:
+        frame = pd.DataFrame(columns=list(DERIVATIVE_COLUMNS))
+    by_output: dict[str, list[str]] = {}
+    for name in dict.fromkeys([*frame["derivative"], *traces]):
+        rows = frame[frame["derivative"] == name]
+        output = rows["output"].iloc[0] if len(rows) else name.split("_", 1)[0]
+        unit = _text(rows["unit"].iloc[0]) if len(rows) and "unit" in rows else ""
+        entity = paths.derivative(output, name)
+        by_output.setdefault(output, []).append(name)
+        estimates = [(r.method, r.value, r.ci_low, r.ci_high) for r in rows.itertuples()]
+        covered = span
+        if name in traces:
+            seconds, values = traces[name]
+            kept, kept_values = break_at_jumps(*decimate(seconds, values, step))
+            send_scalars(recording, entity, timebase.columns(kept), kept_values)
+            recording.log(entity, rr.SeriesLines(names=_label(name, unit), colors=TRACE_COLOR),
+                          static=True, strict=True)
+            covered = (float(seconds.min()), float(seconds.max()))
+            if "rbfn" not in set(rows["method"]):
+                mean = float(np.nanmean(values)) if np.isfinite(values).any() else math.nan
+                estimates.append(("rbfn", mean, math.nan, math.nan))
+        for method, value, low, high in estimates:
+            _send_estimate(recording, entity, method, (value, low, high), unit, timebase,
+                           covered)
+        if len(rows):
+            recording.log(entity, _properties(rows.iloc[0], unit), static=True, strict=True)
+    return by_output
+
+
+def _send_estimate(recording: rr.RecordingStream, entity: str, method: str,
+                   estimate: tuple[float, float, float], unit: str, timebase: Timebase,
+                   covered: tuple[float, float]) -> None:
+    value, low, high = estimate
+    color = ESTIMATE_COLORS.get(method, (214, 39, 40))
+    target = f"{entity}/{estimate_name(method)}"
+    indexes = timebase.columns(np.array(covered))
+    send_scalars(recording, target, indexes, np.full(2, value))
+    recording.log(target, rr.SeriesLines(names=_label(f"{estimate_name(method)} ({method})",
+                                                      unit), colors=color),
+                  static=True, strict=True)
+    if math.isfinite(low) or math.isfinite(high):
+        target = f"{entity}/{interval_name(method)}"
+        send_scalars(recording, target, indexes, np.tile([low, high], (2, 1)))
+        recording.log(target, rr.SeriesLines(names=[f"ci_low ({method})", f"ci_high ({method})"],
+                                             colors=[INTERVAL_COLOR, INTERVAL_COLOR]),
+                      static=True, strict=True)
+
+
+def _properties(row: pd.Series, unit: str) -> rr.AnyValues:
+    described = {"output": str(row["output"]), "input": str(row["input"]), "unit": unit}
+    for key in ("dimensional", "identifiable", "note"):
+        if key in row and not _missing(row[key]):
+            described[key] = str(row[key])
+    return rr.AnyValues(**described)
+
+
+def _missing(value: object) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
+def _text(value: object) -> str:
+    return "" if _missing(value) else str(value)
+
+
+def send_fits(recording: rr.RecordingStream, table: pa.Table, fits: dict[str, dict[str, Series]],
+              timebase: Timebase, step: int | None) -> list[str]:
+    """Log each fitted output as measured beside every model's prediction; return the outputs."""
+    time = as_float_array(table.column("time"))
+    for output, models in fits.items():
+        unit = schema.unit_of(table, output)
+        entity = paths.fit(output, "measured")
+        kept, measured = decimate(time, as_float_array(table.column(output)), step)
+        send_scalars(recording, entity, timebase.columns(kept), measured)
+        recording.log(entity, rr.SeriesLines(names=_label(f"{output} measured", unit),
+                                             colors=MEASURED_COLOR), static=True, strict=True)
+        for model, (seconds, values) in models.items():
+            entity = paths.fit(output, model)
+            kept, predicted = break_at_jumps(*decimate(seconds, values, step))
+            send_scalars(recording, entity, timebase.columns(kept), predicted)
+            recording.log(entity, rr.SeriesLines(names=_label(f"{output} {model}", unit),
+                                                 colors=ESTIMATE_COLORS.get(model, TRACE_COLOR)),
+                          static=True, strict=True)
+    return list(fits)
+
+
+def fit_quality(table: pa.Table, fits: dict[str, dict[str, Series]]) -> list[dict[str, object]]:
+    """Coefficient of determination of every prediction on the flight table's time base.
+
+    ``R^2 = 1 - sum((y - y_hat)^2) / sum((y - mean(y))^2)`` over samples where both are finite.
+    """
+    time = as_float_array(table.column("time"))
+    quality = []
+    for output, models in fits.items():
+        measured = as_float_array(table.column(output))
+        for model, (seconds, predicted) in models.items():
+            if seconds is not time and not np.array_equal(seconds, time):
+                continue
+            both = np.isfinite(measured) & np.isfinite(predicted)
+            y, y_hat = measured[both], predicted[both]
+            total = float(np.sum((y - y.mean()) ** 2)) if y.size else 0.0
+            r2 = 1.0 - float(np.sum((y - y_hat) ** 2)) / total if total > 0 else math.nan
+            quality.append({"output": output, "model": model, "samples": int(both.sum()),
+                            "R^2": r2})
+    return quality

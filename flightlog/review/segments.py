@@ -1,0 +1,70 @@
+"""Manoeuvres on the timeline: a log entry at each start and end, an indicator per control axis."""
+
+from __future__ import annotations
+
+import numpy as np
+import rerun as rr
+
+from flightlog.review import paths
+from flightlog.review.inputs import Manoeuvre
+from flightlog.review.series import Timebase, send_scalars
+
+#: Indicator levels: the input is being applied; the response is still in the analysis window.
+INPUT = 1.0
+ANALYSIS = 0.5
+
+
+def indicator(manoeuvres: list[Manoeuvre], span: tuple[float, float]
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Breakpoints [s] and levels of one lane's indicator, to be drawn as steps (hold after).
+
+    The level at a breakpoint holds until the next one: :data:`INPUT` on
+    ``[t_start, t_end)``, :data:`ANALYSIS` on ``[t_end, analysis_end)``, 0 elsewhere; where
+    manoeuvres overlap, the higher level wins.
+    """
+    starts = np.array([m.t_start for m in manoeuvres])
+    ends = np.array([m.t_end for m in manoeuvres])
+    analysis_ends = np.array([m.analysis_end for m in manoeuvres])
+    breaks = np.unique(np.concatenate([span, starts, ends, analysis_ends]))
+    at = breaks[:, None]
+    levels = np.where((starts <= at) & (at < ends), INPUT,
+                      np.where((ends <= at) & (at < analysis_ends), ANALYSIS, 0.0)).max(axis=1)
+    changes = np.concatenate([[True], levels[1:] != levels[:-1]])
+    changes[-1] = True
+    return breaks[changes], levels[changes]
+
+
+def log_entries(manoeuvres: list[Manoeuvre]) -> tuple[np.ndarray, list[str]]:
+    """Times [s] and texts of the segment log, in time order."""
+    entries = []
+    for m in manoeuvres:
+        what = m.kind if m.axis is None else f"{m.kind} on {m.axis}"
+        entries.append((m.t_start, m.describe()))
+        entries.append((m.t_end, f"end of {what}, analysis to {m.analysis_end:g} s"))
+    entries.sort(key=lambda entry: entry[0])
+    return np.array([t for t, _ in entries]), [text for _, text in entries]
+
+
+def send_segments(recording: rr.RecordingStream, manoeuvres: list[Manoeuvre],
+                  timebase: Timebase, span: tuple[float, float]) -> list[str]:
+    """Log the segment log and one indicator per lane; return the lanes (axes, ``trim``)."""
+    if not manoeuvres:
+        return []
+    seconds, texts = log_entries(manoeuvres)
+    recording.send_columns(paths.SEGMENT_LOG, indexes=timebase.columns(seconds),
+                           columns=rr.TextLog.columns(text=texts, level=["INFO"] * len(texts)),
+                           strict=True)
+    lanes = sorted({m.lane for m in manoeuvres}, key=_lane_order)
+    for lane in lanes:
+        entity = paths.indicator(lane)
+        breaks, levels = indicator([m for m in manoeuvres if m.lane == lane], span)
+        send_scalars(recording, entity, timebase.columns(breaks), levels)
+        recording.log(entity, rr.SeriesLines(names=f"{lane} manoeuvre",
+                                             interpolation_mode="StepAfter"),
+                      static=True, strict=True)
+    return lanes
+
+
+def _lane_order(lane: str) -> tuple[int, str]:
+    controls = paths.SIGNAL_GROUPS["controls"]["controls [rad]"]
+    return (controls.index(lane), lane) if lane in controls else (len(controls), lane)

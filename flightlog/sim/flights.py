@@ -1,0 +1,170 @@
+"""Simulated flight tests with known answers: schedules of inputs flown by a model and a pilot.
+
+A flight is one of three models:
+
+- ``"helisim"``: linear aerodynamics with Padfield's Helisim BO 105 derivatives at a tabulated
+  speed (0, 20, ..., 140 kt) [1];
+- ``"level1-linear"``: linear aerodynamics with the derivatives of flightlog's own level-1
+  model, linearized at the trim of any speed 0-72 m/s;
+- ``"level1"``: the nonlinear level-1 model itself.
+
+In the two linear models the true derivatives are exact; the rigid-body equations (kinematics,
+gravity) stay nonlinear in all three. A holding pilot (:mod:`flightlog.sim.pilot`) keeps the
+aircraft near trim between inputs, and measurement noise and turbulence can be added.
+
+References
+----------
+[1] G. D. Padfield, *Helicopter Flight Dynamics*, 2nd ed., Blackwell, 2007, pp. 287-291.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+from flightlog.errors import SimulationError
+from flightlog.schema import CONTROLS
+from flightlog.sim.config import load_bo105
+from flightlog.sim.helisim import helisim_derivatives, helisim_matrices, helisim_trim_attitude
+from flightlog.sim.inputs import Manoeuvre, schedule_inputs
+from flightlog.sim.linear import LinearModel, simulate_linear
+from flightlog.sim.linearize import derivatives as level1_derivatives
+from flightlog.sim.noise import add_measurement_noise, dryden_turbulence
+from flightlog.sim.pilot import Pilot
+from flightlog.sim.rigid_body import STATE_NAMES
+from flightlog.sim.simulate import simulate
+from flightlog.sim.trim import trim
+
+MODELS = ("helisim", "level1-linear", "level1")
+KNOT = 1852.0 / 3600.0  # [m/s]
+MEASURED = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi", *CONTROLS, "ax", "ay", "az",
+            "pdot", "qdot", "rdot")
+# input sizes a test pilot flies on the BO 105 [rad]: lateral cyclic smaller, the roll
+# response being quick
+AMPLITUDE = {"theta0": np.deg2rad(1.0), "theta1s": np.deg2rad(1.0), "theta1c": np.deg2rad(0.5),
+             "theta0tr": np.deg2rad(1.0)}
+
+
+HOLDING_PILOT = Pilot()
+
+
+def input_sequence(shape: str, controls: Sequence[str] = CONTROLS, start: float = 5.0,
+                   spacing: float = 20.0, pulse_width: float = 0.5, ramp_time: float = 0.1,
+                   scale: float = 1.0, **sweep) -> list[Manoeuvre]:
+    """One input of ``shape`` on each control in turn, ``spacing`` seconds apart. [s]
+
+    Amplitudes are :data:`AMPLITUDE` times ``scale``.
+    """
+    return [Manoeuvre(control, shape, start + k * spacing, scale * AMPLITUDE[control],
+                      pulse_width=pulse_width, ramp_time=ramp_time, **sweep)
+            for k, control in enumerate(controls)]
+
+
+def axis_form(derivatives: dict[str, float], config=None) -> dict[str, float]:
+    """Primed moment derivatives (L', N') turned into moments per axis inertia (L/Ixx, N/Izz).
+
+    flightlog estimates L/Ixx and N/Izz, as the seed paper does; Helisim tabulates the primed
+    forms with Ixz folded in: ``L = Ixx L' - Ixz N'`` and ``N = Izz N' - Ixz L'``.
+    """
+    config = config or load_bo105()
+    out = dict(derivatives)
+    for name, value in derivatives.items():
+        load, variable = name.split("_", 1)
+        if load == "L":
+            out[name] = value - config.Ixz / config.Ixx * derivatives[f"N_{variable}"]
+        elif load == "N":
+            out[name] = value - config.Ixz / config.Izz * derivatives[f"L_{variable}"]
+    return out
+
+
+def fly(manoeuvres: Sequence[Manoeuvre], duration: float, *, model: str = "helisim",
+        speed: float = 80 * KNOT, noise: float = 0.0, turbulence: float = 0.0, seed: int = 0,
+        output_rate: float = 200.0, pilot: Pilot | None = HOLDING_PILOT
+        ) -> tuple[pd.DataFrame, dict]:
+    """Fly a schedule; return the flight (SI, :func:`~flightlog.sim.integrate.flight_frame`
+    columns, noise on the measured ones) and the truth (trim, derivatives, schedule).
+
+    Parameters
+    ----------
+    manoeuvres : sequence of Manoeuvre
+        The inputs.
+    duration : float
+        [s]
+    model : {"helisim", "level1-linear", "level1"}
+        See the module docstring.
+    speed : float
+        Trim speed; for ``"helisim"`` within 1 kt of a tabulated speed. [m/s]
+    noise : float
+        Gaussian measurement noise, standard deviation relative to each signal's. [-]
+    turbulence : float
+        Standard deviation of Dryden gusts on u, v, w. [m/s]
+    seed : int
+        Noise and turbulence seed.
+    output_rate : float
+        [Hz]
+    pilot : Pilot or None
+        The holding pilot (linear models only); None flies hands off.
+    """
+    if model not in MODELS:
+        raise SimulationError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
+    rng = np.random.default_rng(seed)
+    config = load_bo105()
+    inputs = schedule_inputs(manoeuvres)
+    gusts = (dryden_turbulence(speed, (turbulence,) * 3, random_state=rng)
+             if turbulence > 0 else None)
+    if model == "helisim":
+        knots = int(round(speed / KNOT))
+        if abs(speed / KNOT - knots) > 1.0 or knots % 20:
+            raise SimulationError(
+                f"Helisim is tabulated at 0, 20, ..., 140 kt, not {speed / KNOT:.1f} kt")
+        primed = helisim_derivatives(knots)
+        a_matrix, _, speed = helisim_matrices(knots)
+        theta, phi = helisim_trim_attitude(a_matrix)
+        controls = np.zeros(4)
+    else:
+        point = trim(speed, config)
+        primed = level1_derivatives(point, config, "primed")
+        theta, phi = float(point.state[STATE_NAMES.index("theta")]), float(
+            point.state[STATE_NAMES.index("phi")])
+        controls = np.asarray(point.controls, dtype=float)
+    if model == "level1":
+        frame = simulate(speed, inputs, duration, config=config, output_rate=output_rate,
+                         air_velocity=gusts)
+    else:
+        frame = simulate_linear(primed, inputs, duration, speed=speed, theta=theta, phi=phi,
+                                trim_controls=controls, config=config,
+                                output_rate=output_rate, air_velocity=gusts, pilot=pilot,
+                                hands_off=flying(manoeuvres))
+    if noise > 0:
+        frame = add_measurement_noise(frame, MEASURED, noise, random_state=rng)
+    truth = {
+        "model": model, "speed_m_s": speed, "theta_rad": theta, "phi_rad": phi,
+        "trim_controls": dict(zip(CONTROLS, controls.tolist(), strict=True)),
+        "derivatives": axis_form(primed, config),
+        "derivatives_primed": primed,
+        "derivative_convention": "forces per unit mass; moments per axis inertia (L/Ixx, "
+                                 "M/Iyy, N/Izz); derivatives_primed: Padfield's L', N'",
+        "noise": noise, "turbulence_m_s": turbulence, "seed": seed,
+        "manoeuvres": [m.as_dict() for m in manoeuvres],
+    }
+    return frame, truth
+
+
+def flying(manoeuvres: Sequence[Manoeuvre], settle: float = 2.0):
+    """``hands_off(t)``: the controls a pilot is flying an input on (and ``settle`` s after)."""
+
+    def hands_off(t: np.ndarray) -> np.ndarray:
+        busy = np.zeros((len(t), len(CONTROLS)), dtype=bool)
+        for m in manoeuvres:
+            busy[:, CONTROLS.index(m.control)] |= (t >= m.start) & (t <= m.end + settle)
+        return busy
+
+    return hands_off
+
+
+def linear_model(truth: dict) -> LinearModel:
+    """The linear model a truth record describes (its derivatives, speed and attitude)."""
+    return LinearModel.from_derivatives(truth["derivatives_primed"], truth["speed_m_s"],
+                                        truth["theta_rad"], truth["phi_rad"])

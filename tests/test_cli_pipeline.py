@@ -1,0 +1,120 @@
+"""The pipeline commands end to end: simulate, segment, estimate, verify, review, demo."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from flightlog.cli import main
+
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
+
+
+def run(capsys, *args):
+    code = main([str(a) for a in args])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sim")
+    path = folder / "flight.mcap"
+    code = main(["simulate", "-o", str(path), "--model", "helisim", "--input", "3211:theta1s",
+                 "--input", "doublet:theta1c:0.8:0.6", "--input", "sweep:theta0",
+                 "--noise", "0.01", "--seed", "3"])
+    assert code == 0
+    return path
+
+
+def test_simulate_writes_recording_map_and_truth(simulated):
+    truth = json.loads(simulated.with_name("flight.truth.json").read_text())
+    shapes = [(m["shape"], m["control"]) for m in truth["manoeuvres"]]
+    assert shapes == [("3211", "theta1s"), ("doublet", "theta1c"), ("sweep", "theta0")]
+    assert truth["manoeuvres"][1]["pulse_width"] == 0.6
+    assert simulated.with_name("flight.map.toml").is_file()
+
+
+def test_segment_estimate_verify_review_on_a_simulated_flight(simulated, tmp_path, capsys):
+    map_path = simulated.with_name("flight.map.toml")
+    segments = tmp_path / "segments.csv"
+    code, out, err = run(capsys, "segment", simulated, "--map", map_path, "-o", segments)
+    assert code == 0, err
+    found = pd.read_csv(segments)
+    assert list(found.query("kind != 'trim'")["kind"].astype(str)) == ["3211", "doublet", "sweep"]
+
+    derivatives = tmp_path / "derivatives.csv"
+    code, out, err = run(capsys, "estimate", simulated, "--map", map_path, "--segments",
+                         segments, "--kind", "3211", "-o", derivatives, "--method", "both",
+                         "--outputs", "M,Z")
+    assert code == 0, err
+    table = pd.read_csv(derivatives)
+    assert set(table["output"]) == {"M", "Z"} and set(table["method"]) == {"rbfn", "ols"}
+    assert "M_theta1s" in out
+
+    code, out, err = run(capsys, "estimate", simulated, "--map", map_path, "--segments",
+                         segments, "--per-segment", "--outputs", "M", "--inputs", "q,theta1s")
+    assert code == 0, err and "segment" in out
+
+    plot = tmp_path / "verify.png"
+    code, out, err = run(capsys, "verify", simulated, "--map", map_path, "--derivatives",
+                         derivatives, "--segments", segments, "--kind", "sweep", "--plot", plot)
+    assert code == 0, err
+    assert "theil" in out and plot.read_bytes()[:4] == b"\x89PNG"
+
+    review = tmp_path / "review.rrd"
+    code, out, err = run(capsys, "review", simulated, "--map", map_path, "-o", review,
+                         "--segments", segments, "--derivatives", derivatives)
+    assert code == 0, err
+    assert review.stat().st_size > 10_000 and "rerun" in out
+
+
+@pytest.mark.parametrize(("args", "code", "message"), [
+    (["simulate", "-o", "x.mcap", "--input", "3212:theta1s"], 2, "expected KIND:CONTROL"),
+    (["simulate", "-o", "x.mcap", "--input", "3211:pedal"], 2, "expected KIND:CONTROL"),
+    (["simulate", "-o", "x.parquet", "--input", "3211:theta0"], 2, "write .mcap or .csv"),
+    (["simulate", "-o", "x.mcap", "--input", "3211:theta0", "--model", "helisim",
+      "--speed", "30"], 1, "tabulated at 0, 20"),
+    (["estimate", "FLIGHT", "--kind", "3211"], 2, "need --segments"),
+    (["estimate", "FLIGHT", "--window", "5:2"], 2, "ends"),
+    (["estimate", "FLIGHT", "--inputs", "u,beta"], 1, "no column beta"),
+])
+def test_bad_pipeline_requests(tmp_path, capsys, args, code, message):
+    flight = FIXTURES / "bo105_80kt_3211.csv"
+    args = [str(flight) if a == "FLIGHT" else a for a in args]
+    args = [str(tmp_path / a) if a.startswith("x.") else a for a in args]
+    got, _, err = run(capsys, *args)
+    assert got == code and message in err, err
+    assert not list(tmp_path.iterdir())
+
+
+def test_segments_of_another_flight_are_refused(tmp_path, capsys):
+    segments = tmp_path / "late.csv"
+    pd.DataFrame({"kind": ["3211"], "axis": ["theta0"], "t_start": [500.0], "t_end": [505.0],
+                  "analysis_end": [510.0]}).to_csv(segments, index=False)
+    code, _, err = run(capsys, "estimate", FIXTURES / "bo105_80kt_3211.csv", "--segments",
+                       segments)
+    assert code == 1 and "reach outside the flight" in err
+
+
+def test_csv_fixture_with_an_aircraft_gives_the_mcap_derivatives(capsys):
+    code, out, err = run(capsys, "estimate", FIXTURES / "bo105_80kt_3211.csv", "--aircraft",
+                         "bo105", "--outputs", "L", "--inputs", "p,theta1c")
+    assert code == 0, err and "L_p" in out
+
+
+@pytest.mark.slow
+def test_demo_runs_the_pipeline(tmp_path, capsys):
+    code, out, err = run(capsys, "demo", "-o", tmp_path)
+    assert code == 0, err
+    for name in ("segments.csv", "derivatives.csv", "verification.csv", "verification.png",
+                 "bo105_80kt_3211.rrd", "bo105_80kt_3211.parquet"):
+        assert (tmp_path / name).is_file(), name
+    derivatives = pd.read_csv(tmp_path / "derivatives.csv")
+    rbfn = derivatives[derivatives["method"] == "rbfn"].set_index("derivative")
+    assert rbfn.loc["M_q", "value"] == pytest.approx(rbfn.loc["M_q", "truth"], rel=0.02)
+    assert (pd.read_csv(tmp_path / "verification.csv")["r2"] > 0.95).all()
+    assert "open the review with: rerun" in out

@@ -1,0 +1,103 @@
+"""Derivatives from flight tables: a simulated BO 105 with known derivatives, end to end."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from numpy.testing import assert_allclose
+
+from flightlog import EstimationError, SignalNotFoundError, read_flight
+from flightlog.estimation import PRIMARY, estimate_flight, estimate_per_segment, load_derivatives
+from flightlog.segmentation import segment
+from flightlog.sim.flights import fly, input_sequence
+from flightlog.sim.recording import write_recording
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory):
+    """80 kt, Helisim derivatives, a 3211 on each control, 1 % noise, sensors at 50-200 Hz,
+    written as a logger's MCAP and ingested."""
+    frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, noise=0.01, seed=11)
+    path = tmp_path_factory.mktemp("flight") / "flight.mcap"
+    map_path, _ = write_recording(frame, path, truth)
+    return read_flight(path, map_path), truth
+
+
+def relative_errors(derivatives, truth, method="rbfn"):
+    rows = derivatives[derivatives["method"] == method].set_index("derivative")
+    return np.array([abs(rows.loc[name, "value"] / truth["derivatives"][name] - 1)
+                     for name in PRIMARY])
+
+
+def test_primary_derivatives_within_two_percent(flight):
+    table, truth = flight
+    errors = relative_errors(estimate_flight(table).derivatives, truth)
+    assert np.median(errors) <= 0.02 and np.percentile(errors, 90) <= 0.05, errors
+
+
+def test_rbfn_and_ols_side_by_side_with_units(flight):
+    table, truth = flight
+    derivatives = estimate_flight(table, method="both", n_resamples=50).derivatives
+    assert set(derivatives["method"]) == {"rbfn", "ols"} and len(derivatives) == 120
+    rows = derivatives[derivatives["method"] == "rbfn"].set_index("derivative")
+    assert rows.loc["X_u", "unit"] == "1/s" and rows.loc["L_theta1c", "unit"] == "1/s^2"
+    assert rows.loc["Z_theta0", "unit"] == "m/s^2" and rows.loc["X_q", "unit"] == "m/s"
+    # dimensional: per unit mass and per axis inertia undone (BO 105, 2200 kg, Ixx 1433 kg m^2)
+    assert_allclose(rows.loc["X_u", "dimensional"], 2200.0 * rows.loc["X_u", "value"])
+    assert_allclose(rows.loc["L_p", "dimensional"], 1433.0 * rows.loc["L_p", "value"])
+    # the intervals hold the truth for the well-excited derivatives
+    inside = [rows.loc[n, "ci_low"] <= truth["derivatives"][n] <= rows.loc[n, "ci_high"]
+              for n in ("X_u", "Z_w", "L_p", "M_q", "N_r", "M_theta1s", "L_theta1c")]
+    assert sum(inside) >= 6
+    assert np.median(relative_errors(derivatives, truth, "ols")) <= 0.02
+
+
+def test_segments_pool_and_per_segment(flight):
+    table, truth = flight
+    found = segment(table)
+    threes = found[found["kind"] == "3211"]
+    assert len(threes) == 4
+    pooled = estimate_flight(table, segments=threes, n_resamples=20)
+    assert pooled.time.min() >= threes["t_start"].min() and len(pooled.time) < table.num_rows
+    per_segment = estimate_per_segment(table, threes, n_resamples=20)
+    assert list(per_segment["segment"].unique()) == [0, 1, 2, 3]
+    # the collective 3211 alone determines the heave damping and collective control well
+    collective = per_segment[per_segment["axis"] == "theta0"].set_index("derivative")
+    assert collective.loc["Z_theta0", "value"] == pytest.approx(
+        truth["derivatives"]["Z_theta0"], rel=0.03)
+
+
+def test_quiet_input_is_flagged_not_identifiable(flight):
+    table, _ = flight
+    # in the first 5 s nothing moves but noise: no derivative is determined
+    derivatives = estimate_flight(table, window=(0.0, 4.9), n_resamples=20).derivatives
+    assert not derivatives["identifiable"].any()
+    assert derivatives["note"].str.len().min() > 0
+
+
+@pytest.mark.parametrize(("options", "error", "message"), [
+    ({"inputs": ["u", "beta"]}, SignalNotFoundError, "no column beta"),
+    ({"window": (10.0, 10.2)}, EstimationError, "only 41 complete samples"),
+    ({"method": "mle"}, EstimationError, "method must be one of"),
+])
+def test_bad_requests(flight, options, error, message):
+    with pytest.raises(error, match=message):
+        estimate_flight(flight[0], **options)
+
+
+def test_derivative_files(tmp_path):
+    path = tmp_path / "d.csv"
+    pd.DataFrame({"derivative": ["X_u"], "output": ["X"], "input": ["u"], "value": [-0.03],
+                  "method": ["rbfn"]}).to_csv(path, index=False)
+    assert load_derivatives(path)["value"].iloc[0] == -0.03
+    path.write_text("derivative,value\nX_u,1\n")
+    with pytest.raises(EstimationError, match="lacks column input, method, output"):
+        load_derivatives(path)
+
+
+def test_truth_file_is_the_simulated_derivative_set(tmp_path):
+    frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, seed=3)
+    _, truth_path = write_recording(frame, tmp_path / "f.mcap", truth)
+    stored = json.loads(truth_path.read_text())
+    assert stored["derivatives"]["M_q"] == pytest.approx(-3.9954)  # Padfield 2007, 80 kt

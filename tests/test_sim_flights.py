@@ -1,0 +1,63 @@
+"""Simulated flight tests: the pilot, the truth, the primed and axis forms."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from flightlog.errors import SimulationError
+from flightlog.schema import CONTROLS
+from flightlog.sim.config import load_bo105
+from flightlog.sim.flights import axis_form, fly, input_sequence
+from flightlog.sim.linear import dimensional_jacobian
+from flightlog.sim.linearize import derivative_names
+
+
+def test_holding_pilot_keeps_the_aircraft_near_trim():
+    schedule = input_sequence("3211", spacing=16.0)
+    held, _ = fly(schedule, 70.0, output_rate=50.0)
+    hands_off, _ = fly(schedule, 70.0, output_rate=50.0, pilot=None)
+    # hands off, the phugoid and spiral carry it away; held, it comes back to trim
+    drift = {name: abs(frame["theta"].iloc[-1] - frame["theta"].iloc[0])
+             for name, frame in (("held", held), ("hands off", hands_off))}
+    assert drift["held"] < 0.05 * drift["hands off"]
+    assert np.abs(held["u"] - held["u"].iloc[0]).max() < 0.6 * np.abs(
+        hands_off["u"] - hands_off["u"].iloc[0]).max()
+    assert np.rad2deg(np.abs(held["phi"]).max()) < 15.0
+
+
+def test_pilot_leaves_the_control_he_flies_alone():
+    schedule = input_sequence("3211", controls=("theta1s",), start=5.0)
+    frame, _ = fly(schedule, 20.0, output_rate=100.0)
+    t = frame["time"].to_numpy()
+    flown = schedule[0].signal(t)
+    during = (t >= 5.0) & (t <= schedule[0].end + 2.0)
+    assert_allclose(frame["theta1s"][during], flown[during], atol=1e-12)
+    assert np.abs(frame["theta1c"][t > 6.0]).max() > 1e-5  # but holds roll meanwhile
+
+
+def test_flight_loads_are_exactly_linear_in_the_truth():
+    # hands off: a yaw damper makes pedal and yaw rate nearly collinear, and lstsq imprecise
+    frame, truth = fly(input_sequence("doublet"), 75.0, output_rate=50.0, pilot=None)
+    inputs = ["u", "v", "w", "p", "q", "r", *CONTROLS]
+    design = np.column_stack([frame[inputs].to_numpy(), np.ones(len(frame))])
+    config = load_bo105()
+    for output, scale in (("X", config.mass), ("M", config.Iyy), ("L", config.Ixx)):
+        coef = np.linalg.lstsq(design, frame[output].to_numpy() / scale, rcond=None)[0]
+        expected = [truth["derivatives"][f"{output}_{name}"] for name in inputs]
+        assert_allclose(coef[:-1], expected, rtol=1e-6, atol=1e-9)
+
+
+def test_axis_form_matches_the_dimensional_moments():
+    config = load_bo105()
+    primed = {name: float(value) for name, value in zip(
+        derivative_names(), np.random.default_rng(0).normal(size=60), strict=True)}
+    axis = axis_form(primed, config)
+    jacobian = dimensional_jacobian(primed, config, "primed")
+    names = derivative_names()
+    assert_allclose([axis[n] for n in names[30:40]], jacobian[3] / config.Ixx)
+    assert_allclose([axis[n] for n in names[50:60]], jacobian[5] / config.Izz)
+
+
+def test_helisim_needs_a_tabulated_speed():
+    with pytest.raises(SimulationError, match="tabulated at 0, 20"):
+        fly([], 1.0, speed=30.0)
