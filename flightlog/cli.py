@@ -416,13 +416,13 @@ def demo(output_dir: Path) -> None:
     table["rbfn 95% CI"] = derivatives[derivatives["method"] == "rbfn"].set_index(
         "derivative").apply(lambda r: f"{r.ci_low:.4g} to {r.ci_high:.4g}", axis=1)
     table = table.reindex(derivatives["derivative"].drop_duplicates()).reset_index()
-    print_frame(table, "derivatives from the 3211s (forces per unit mass, moments per axis "
-                       "inertia; SI)")
-    print_frame(result.verification, "their prediction of the sweep flight's loads "
+    print_frame(result.verification, "the 3211 derivatives predicting the sweep flight's loads "
                                      "(perturbations from trim)")
     for path in result.written:
         stdout.print(f"wrote {path}")
     stdout.print(f"open the review with: rerun {result.written[-1]}")
+    print_frame(table, "derivatives from the 3211s (forces per unit mass, moments per axis "
+                       "inertia; SI)")
 
 
 def _terminate(signum, frame) -> None:

@@ -102,18 +102,28 @@ def align(
     grid = uniform_grid(usable, rate)
     values: dict[str, np.ndarray] = {}
     stats = []
+    placements: dict[int, _Placement] = {}  # signals of one topic share their time stamps
     for signal in signals:
         row = AlignmentStats(signal.name, signal.source, signal.source_unit, signal.unit,
                              rates[signal.name], int(signal.values.size))
-        values[signal.name] = _resample(signal, grid, gap_factor, row)
+        time, samples = _clean(signal, row)
+        key = id(signal.time) if time is signal.time else id(time)
+        if key not in placements:
+            placements[key] = _Placement.on(time, grid, gap_factor)
+        placement = placements[key]
+        row.gaps, row.gap_seconds = placement.gaps, placement.gap_seconds
+        values[signal.name] = placement.interpolate(samples)
         row.samples_out = int(np.isfinite(values[signal.name]).sum())
         row.nulls = int(grid.size - row.samples_out)
         stats.append(row)
     return grid, values, stats
 
 
-def _resample(signal: RawSignal, grid: np.ndarray, gap_factor: float,
-              row: AlignmentStats) -> np.ndarray:
+def _clean(signal: RawSignal, row: AlignmentStats) -> tuple[np.ndarray, np.ndarray]:
+    """The signal's valid samples in time order, repeated stamps averaged; counted in ``row``.
+
+    Returns the signal's own time array, unchanged, when nothing had to be dropped or sorted.
+    """
     time, values = signal.time, signal.values
     finite = np.isfinite(values) & np.isfinite(time)
     limit = CANONICAL[signal.name].limit if signal.name in CANONICAL else np.inf
@@ -124,19 +134,36 @@ def _resample(signal: RawSignal, grid: np.ndarray, gap_factor: float,
         warnings.warn(
             f"signal {signal.name} ({signal.source}): {row.out_of_range} samples beyond the "
             f"physical bound of {limit:g} {signal.unit} dropped (largest "
-            f"{np.abs(values[finite]).max():g})", FlightLogWarning, stacklevel=3)
-    time, values = time[finite & in_range], values[finite & in_range]
-    if values.size > 1 and np.ptp(values) == 0.0:
+            f"{np.abs(values[finite]).max():g})", FlightLogWarning, stacklevel=4)
+    if row.invalid or row.out_of_range:
+        time, values = time[finite & in_range], values[finite & in_range]
+    if values.size > 1 and values.min() == values.max():
         warnings.warn(f"signal {signal.name} ({signal.source}) is constant at {values[0]:g} "
-                      f"{signal.unit} over the whole record", FlightLogWarning, stacklevel=3)
+                      f"{signal.unit} over the whole record", FlightLogWarning, stacklevel=4)
     steps = np.diff(time)
+    if not (steps.size and steps.min() > 0):
+        time, values = _sorted(signal, time, values, steps, row)
+    if row.invalid or row.out_of_order or row.duplicates:
+        warnings.warn(
+            f"signal {signal.name} ({signal.source}): {row.invalid} non-finite samples dropped, "
+            f"{row.out_of_order} backward time steps sorted, {row.duplicates} samples with a "
+            f"repeated time stamp averaged",
+            FlightLogWarning,
+            stacklevel=4,
+        )
+    return time, values
+
+
+def _sorted(signal: RawSignal, time: np.ndarray, values: np.ndarray, steps: np.ndarray,
+            row: AlignmentStats) -> tuple[np.ndarray, np.ndarray]:
+    """Samples sorted by time, those sharing a stamp averaged; counted in ``row``."""
     row.out_of_order = int((steps < 0).sum())
     if row.out_of_order and -steps.min() > 10.0 * np.median(np.abs(steps)):
         jump = int(np.argmin(steps))
         warnings.warn(
             f"signal {signal.name} ({signal.source}): clock jumps back {-steps[jump]:.3g} s at "
             f"{time[jump]:.3f} s; samples are sorted by time, so the record overlaps itself there",
-            FlightLogWarning, stacklevel=3)
+            FlightLogWarning, stacklevel=5)
     order = np.argsort(time, kind="stable")
     time, values = time[order], values[order]
     unique_time, inverse, counts = np.unique(time, return_inverse=True, return_counts=True)
@@ -144,33 +171,48 @@ def _resample(signal: RawSignal, grid: np.ndarray, gap_factor: float,
     if row.duplicates:
         values = np.bincount(inverse, weights=values) / counts
         time = unique_time
-    if row.invalid or row.out_of_order or row.duplicates:
-        warnings.warn(
-            f"signal {signal.name} ({signal.source}): {row.invalid} non-finite samples dropped, "
-            f"{row.out_of_order} backward time steps sorted, {row.duplicates} samples with a "
-            f"repeated time stamp averaged",
-            FlightLogWarning,
-            stacklevel=3,
-        )
-    out = np.full(grid.size, np.nan)
-    if time.size == 0:
-        return out
-    if time.size == 1:
-        out[np.isclose(grid, time[0], rtol=0, atol=1e-9)] = values[0]
-        return out
-    steps = np.diff(time)
-    max_gap = gap_factor * float(np.median(steps))
-    is_gap = steps > max_gap
-    row.gaps = int(is_gap.sum())
-    row.gap_seconds = float(steps[is_gap].sum())
+    return time, values
 
-    tolerance = 1e-6 * float(np.median(steps))
-    inside = (grid >= time[0] - tolerance) & (grid <= time[-1] + tolerance)
-    left = np.clip(np.searchsorted(time, grid + tolerance, side="right") - 1, 0, time.size - 2)
-    on_sample = (np.abs(grid - time[left]) <= tolerance) | (
-        np.abs(grid - time[left + 1]) <= tolerance
-    )
-    in_gap = is_gap[left] & ~on_sample
-    out[:] = np.interp(grid, time, values)
-    out[~inside | in_gap] = np.nan
-    return out
+
+@dataclass
+class _Placement:
+    """Where each grid point falls among a signal's sorted time stamps: linear interpolation
+    weights, and the grid points that stay null (outside the signal, or inside a gap)."""
+
+    left: np.ndarray
+    weight: np.ndarray
+    null: np.ndarray
+    gaps: int = 0
+    gap_seconds: float = 0.0
+
+    @classmethod
+    def on(cls, time: np.ndarray, grid: np.ndarray, gap_factor: float) -> _Placement:
+        if time.size < 2:
+            left = np.zeros(grid.size, dtype=np.intp)
+            hit = np.isclose(grid, time[0], rtol=0, atol=1e-9) if time.size else ~left.astype(bool)
+            return cls(left, np.zeros(grid.size), ~hit if time.size else hit)
+        steps = np.diff(time)
+        median = float(np.median(steps))
+        is_gap = steps > gap_factor * median
+        tolerance = 1e-6 * median
+        inside = (grid >= time[0] - tolerance) & (grid <= time[-1] + tolerance)
+        left = np.clip(np.searchsorted(time, grid + tolerance, side="right") - 1, 0,
+                       time.size - 2)
+        # a grid point on a sample takes that sample exactly, not an interpolation to it
+        on_next = np.abs(grid - time[left + 1]) <= tolerance
+        on_sample = (np.abs(grid - time[left]) <= tolerance) | on_next
+        weight = np.where(on_sample, 0.0, np.clip((grid - time[left]) / steps[left], 0.0, 1.0))
+        null = ~inside | (is_gap[left] & ~on_sample)
+        left = np.where(on_next, left + 1, left)
+        return cls(left, weight, null, int(is_gap.sum()), float(steps[is_gap].sum()))
+
+    def interpolate(self, values: np.ndarray) -> np.ndarray:
+        """The samples ``values`` (on the placed time stamps) at the grid points, NaN where null."""
+        if values.size == 0:
+            return np.full(self.left.size, np.nan)
+        if values.size == 1:
+            return np.where(self.null, np.nan, values[0])
+        right = np.minimum(self.left + 1, values.size - 1)
+        out = values[self.left] + self.weight * (values[right] - values[self.left])
+        out[self.null] = np.nan
+        return out

@@ -101,3 +101,22 @@ def test_truth_file_is_the_simulated_derivative_set(tmp_path):
     _, truth_path = write_recording(frame, tmp_path / "f.mcap", truth)
     stored = json.loads(truth_path.read_text())
     assert stored["derivatives"]["M_q"] == pytest.approx(-3.9954)  # Padfield 2007, 80 kt
+
+
+@pytest.mark.slow
+def test_with_five_percent_noise_and_turbulence_no_worse_than_least_squares(tmp_path):
+    # Gaussian noise of 5 % of each signal's spread on every sensor, 0.5 m/s Dryden turbulence
+    # (unmeasured, acting on the aerodynamics): errors in the inputs and process noise bias
+    # every regression; the delta method must not be worse than equation-error least squares
+    errors = {"rbfn": [], "ols": []}
+    for seed in range(4):
+        frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, noise=0.05,
+                           turbulence=0.5, seed=100 + seed)
+        map_path, _ = write_recording(frame, tmp_path / f"f{seed}.mcap", truth)
+        table = read_flight(tmp_path / f"f{seed}.mcap", map_path)
+        derivatives = estimate_flight(table, method="both", n_resamples=20).derivatives
+        for method in errors:
+            errors[method] += list(relative_errors(derivatives, truth, method))
+    rbfn, ols = np.array(errors["rbfn"]), np.array(errors["ols"])
+    assert np.median(rbfn) <= 1.2 * np.median(ols), (np.median(rbfn), np.median(ols))
+    assert np.percentile(rbfn, 90) <= 1.5 * np.percentile(ols, 90)
