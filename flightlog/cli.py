@@ -357,7 +357,8 @@ def _input_spec(text: str):
               default="level1-linear", show_default=True,
               help="helisim: linear, Padfield's Helisim derivatives (speeds of 0, 20 ... 140 "
                    "kt); level1-linear: linear, the level-1 model's derivatives at this speed; "
-                   "level1: the nonlinear level-1 model.")
+                   "level1: the nonlinear level-1 model, hands off (no holding pilot; it "
+                   "drifts off trim within tens of seconds, fast above about 50 m/s).")
 @click.option("--noise", type=click.FloatRange(0.0, 1.0), default=0.0, show_default=True,
               help="Gaussian measurement noise, standard deviation relative to each signal's.")
 @click.option("--turbulence", type=click.FloatRange(0.0), default=0.0, show_default=True,
