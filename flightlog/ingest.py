@@ -17,7 +17,7 @@ from flightlog import schema
 from flightlog.aircraft import Aircraft, load_aircraft
 from flightlog.atomic import atomic_output
 from flightlog.channel_map import ChannelMap, load_channel_map
-from flightlog.errors import DataLossWarning, FlightLogWarning, RecordingError
+from flightlog.errors import FlightLogWarning, RecordingError
 from flightlog.loads import ACCELERATIONS, DERIVATIVE_WINDOW, compute_loads
 from flightlog.readers.csv_reader import read_csv
 from flightlog.readers.mcap_reader import MAGIC, read_mcap
@@ -92,19 +92,19 @@ def read_flight(
         warnings.simplefilter("always", FlightLogWarning)
         recording = _read(path, mapping, progress, fast)
         if strict and recording.losses:
-            raise RecordingError(f"{path}: {recording.losses[0]['what']} "
-                                 f"({recording.losses[0].get('detail', '')}); "
+            first, more = recording.losses[0], len(recording.losses) - 1
+            raise RecordingError(f"{path}: {first['what']} ({first.get('detail', '')})"
+                                 f"{f' and {more} more losses' if more else ''}; "
                                  "without --strict the readable part is kept")
-        time, columns, stats = align(recording.signals, rate, gap_factor)
+        try:
+            time, columns, stats = align(recording.signals, rate, gap_factor)
+        except RecordingError as exc:
+            raise RecordingError(f"{path}: {exc}") from exc
     flight_rate = float(1.0 / np.diff(time[:2])[0]) if time.size > 1 else float(rate or 0.0)
     table, report = _build(recording, mapping, aircraft, time, columns, stats, flight_rate,
                            derivative_window, caught)
-    for item in caught:
-        if not issubclass(item.category, FlightLogWarning):
-            warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
-    for line in report.warnings:
-        warnings.warn(line, DataLossWarning if "truncated" in line else FlightLogWarning,
-                      stacklevel=2)
+    for item in caught:  # collected into the report, and passed on as they came
+        warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
     return table
 
 

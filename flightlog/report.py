@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 from rich.console import Console
 from rich.table import Table
 
+from flightlog.readers.mcap_losses import describe
 from flightlog.timebase import AlignmentStats
 
 
@@ -73,6 +75,8 @@ class IngestReport:
         for line in self.not_computed:
             console.print(f"not computed: {line}")
         for loss in self.losses:
-            console.print(f"[red]lost:[/] {loss}")
+            line = (describe(Path(self.source), loss) if "messages_lost" in loss
+                    else ", ".join(f"{key} {value}" for key, value in loss.items()))
+            console.print(f"[red]lost:[/] {line}", highlight=False)
         for line in self.warnings:
             console.print(f"[yellow]warning:[/] {line}")

@@ -107,10 +107,12 @@ def align(
         row = AlignmentStats(signal.name, signal.source, signal.source_unit, signal.unit,
                              rates[signal.name], int(signal.values.size))
         time, samples = _clean(signal, row)
-        key = id(signal.time) if time is signal.time else id(time)
-        if key not in placements:
-            placements[key] = _Placement.on(time, grid, gap_factor)
-        placement = placements[key]
+        if time is signal.time:  # untouched: shared with the topic's other signals
+            if id(time) not in placements:
+                placements[id(time)] = _Placement.on(time, grid, gap_factor)
+            placement = placements[id(time)]
+        else:
+            placement = _Placement.on(time, grid, gap_factor)
         row.gaps, row.gap_seconds = placement.gaps, placement.gap_seconds
         values[signal.name] = placement.interpolate(samples)
         row.samples_out = int(np.isfinite(values[signal.name]).sum())

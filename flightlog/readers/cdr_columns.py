@@ -13,6 +13,8 @@ of messages, ``wstring``, a position past a sequence's end, mixed byte orders) r
 
 from __future__ import annotations
 
+import contextlib
+import io
 from typing import Any
 
 import numpy as np
@@ -50,7 +52,8 @@ class CdrColumns(PayloadColumns):
             msgdefs[short_name] = msgdef
 
         try:
-            _for_each_msgdef(schema.name, schema.data.decode(), add)
+            with contextlib.redirect_stderr(io.StringIO()):  # the parser prints what it rejects
+                _for_each_msgdef(schema.name, schema.data.decode(), add)
         except Exception as exc:  # the library path reports a schema it cannot parse
             raise NotFast(f"ros2msg schema: {exc}") from exc
         if schema.name not in msgdefs:

@@ -17,7 +17,7 @@ import pyarrow.csv as pacsv
 
 from flightlog.channel_map import ChannelMap, SignalSpec
 from flightlog.errors import ChannelMapError, RecordingError, UnitError
-from flightlog.readers.raw import RawRecording, RawSignal
+from flightlog.readers.raw import RawRecording, RawSignal, check_alignable, isolated_times
 from flightlog.units import convert
 
 _HEADER = re.compile(r"^\s*(?P<name>[^\[\]]*?)\s*\[(?P<unit>[^\[\]]*)\]\s*$")
@@ -52,15 +52,26 @@ def read_csv(path: str | Path, mapping: ChannelMap | None = None) -> RawRecordin
         table = pacsv.read_csv(path, read_options=pacsv.ReadOptions(use_threads=True))
     except (pa.ArrowInvalid, UnicodeDecodeError) as exc:
         raise RecordingError(f"{path}: not a readable CSV file: {_first_line(exc)}") from exc
+    try:
+        names = table.column_names
+    except UnicodeDecodeError as exc:
+        raise RecordingError(f"{path}: the CSV header is not UTF-8 text ({exc})") from exc
     if table.num_rows == 0:
         raise RecordingError(f"{path}: CSV has a header but no data rows")
+    repeated = sorted({c for c in names if names.count(c) > 1})
+    if repeated:
+        raise RecordingError(f"{path}: column {', '.join(map(repr, repeated))} appears more "
+                             "than once in the header")
 
     specs = _specs(path, table.column_names, mapping)
     time_header, time_unit = _time_column(path, table.column_names, mapping)
     time_s = convert(_numbers(path, table, time_header), time_unit, "s")
-    start = np.nanmin(time_s) if np.isfinite(time_s).any() else 0.0
+    finite_time = np.isfinite(time_s)
+    implausible = np.zeros_like(finite_time)
+    implausible[finite_time] = isolated_times(time_s[finite_time])
+    finite_time &= ~implausible
+    start = np.min(time_s[finite_time]) if finite_time.any() else 0.0
     time = time_s - start
-    finite_time = np.isfinite(time)
     every_row = bool(finite_time.all())  # then no signal needs a masked copy
     kept_time = time if every_row else time[finite_time]  # shared, as MCAP topics share theirs
     signals = []
@@ -78,8 +89,14 @@ def read_csv(path: str | Path, mapping: ChannelMap | None = None) -> RawRecordin
         header: {"records": table.num_rows, "used": header in used} for header in table.column_names
     }
     losses = []
-    if not finite_time.all():
-        losses.append({"what": "rows without a time", "rows": int((~finite_time).sum())})
+    if not np.isfinite(time_s).all():
+        losses.append({"what": "rows without a time", "rows": int((~np.isfinite(time_s)).sum())})
+    if implausible.any():
+        rows = np.flatnonzero(implausible) + 2  # line numbers, after the header
+        losses.append({"what": "implausible time stamps", "rows": int(rows.size),
+                       "detail": f"time far from both neighbouring rows on line(s) "
+                                 f"{', '.join(map(str, rows[:10]))}: dropped"})
+    check_alignable(str(path), signals)
     return RawRecording(str(path), "csv", signals, None, inventory, losses)
 
 

@@ -39,6 +39,7 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 
 from flightlog.channel_map import ChannelMap, SignalSpec, TimeSpec, parse_field_path
 from flightlog.readers.cdr_columns import CdrColumns
+from flightlog.readers.mcap_inflate import RECORD_SIZE_LIMIT
 from flightlog.readers.payload_columns import (
     FieldPath,
     JsonColumns,
@@ -154,7 +155,24 @@ def _summary(stream: BinaryIO, size: int) -> Any:
         raise NotFast(f"summary not readable: {exc}") from exc
     if summary is None:
         raise NotFast("no summary")
+    _check_summary_crc(stream, size)
+    for index in summary.chunk_indexes:  # a damaged index would have us read past the file
+        if index.chunk_start_offset + index.chunk_length + index.message_index_length > size:
+            raise NotFast("chunk index points past the end of the file")
     return summary
+
+
+def _check_summary_crc(stream: BinaryIO, size: int) -> None:
+    """The footer's CRC of the summary (through the footer's own offsets), where it has one."""
+    stream.seek(size - len(MAGIC) - 29)
+    footer = stream.read(29)
+    start, crc = struct.unpack_from("<Q", footer, 9)[0], struct.unpack_from("<I", footer, 25)[0]
+    if crc == 0:
+        return
+    covered = start if len(MAGIC) <= start < size - len(MAGIC) - 29 else size - len(MAGIC) - 29
+    stream.seek(covered)
+    if zlib.crc32(stream.read(size - len(MAGIC) - 4 - covered)) != crc:
+        raise NotFast("summary CRC does not match")
 
 
 def _summary_start(stream: BinaryIO, size: int) -> int:
@@ -227,7 +245,10 @@ def _use_chunk(number: int, records: bytes | None, offsets: dict[int, np.ndarray
     for cid, positions in offsets.items():
         counts[cid] = counts.get(cid, 0) + positions.size
         if cid in blocks and records is not None:
-            _decode_block(records, number, cid, np.sort(positions), blocks[cid])
+            positions = np.sort(positions)
+            if positions.size > 1 and not (np.diff(positions) > 0).all():
+                raise NotFast("message index repeats a message")
+            _decode_block(records, number, cid, positions, blocks[cid])
 
 
 def _decompress(raw: bytes, index: ChunkIndex) -> bytes:
@@ -238,10 +259,18 @@ def _decompress(raw: bytes, index: ChunkIndex) -> bytes:
     name = bytes(raw[41:41 + name_length]).decode()
     (data_length,) = struct.unpack_from("<Q", raw, 41 + name_length)
     start = 49 + name_length
+    if start + data_length != index.chunk_length:
+        raise NotFast("chunk data length does not fill the chunk")
     data = memoryview(raw)[start:start + data_length]
-    if name == "zstd":
+    if size > RECORD_SIZE_LIMIT:
+        raise NotFast(f"chunk declares {size} bytes uncompressed")
+    if name == "zstd":  # a frame's own content size must not exceed the chunk's: it is allocated
+        if zstandard.frame_content_size(data) > size:
+            raise NotFast("zstd frame larger than its chunk")
         records = zstandard.decompress(data, max_output_size=size)
     elif name == "lz4":
+        if lz4.frame.get_frame_info(data)["content_size"] > size:
+            raise NotFast("lz4 frame larger than its chunk")
         records = lz4.frame.decompress(data)
     elif name == "":
         records = bytes(data)

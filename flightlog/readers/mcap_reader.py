@@ -2,15 +2,23 @@
 
 A recording with a summary goes through the columnar fast path
 (:mod:`flightlog.readers.mcap_fast`) when it can; every other one, and every one the fast path
-declines, is read front to back with :class:`mcap.reader.NonSeekingReader`, so a recording whose
-writer died (no summary, no footer, a chunk cut short) still yields every message before the
-damage; what was lost is reported as a :class:`~flightlog.errors.DataLossWarning`. The library
-path is the reference: both give identical results.
+declines (any damage it sees), is read front to back by
+:class:`~flightlog.readers.mcap_records.RecordWalker`, which parses records with the mcap
+library's record classes and decodes messages with its decoder factories, but does not stop at
+damage: a recording whose writer died (no summary, no footer, a chunk cut short), or with a
+damaged chunk or record anywhere, yields every message that is still intact. Each stretch lost
+is a ``losses`` entry (topics, message counts where countable, time span:
+:mod:`flightlog.readers.mcap_losses`) and a :class:`~flightlog.errors.DataLossWarning`. The
+library path is the reference: both give identical results.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import math
+import mmap
 import struct
 import warnings
 from collections.abc import Callable
@@ -19,16 +27,17 @@ from typing import Any
 
 import numpy as np
 from mcap.decoder import DecoderFactory
-from mcap.exceptions import McapError
-from mcap.reader import NonSeekingReader
 from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from flightlog.channel_map import ChannelMap, SignalSpec, parse_field_path
-from flightlog.errors import ChannelMapError, DataLossWarning, FlightLogError, RecordingError
+from flightlog.errors import ChannelMapError, DataLossWarning, FlightLogWarning, RecordingError
+from flightlog.readers import mcap_losses as recovery
 from flightlog.readers.mcap_fast import NotFast, read_topics
-from flightlog.readers.raw import RawRecording, RawSignal
+from flightlog.readers.mcap_inflate import RECORD_SIZE_LIMIT, Unreadable
+from flightlog.readers.mcap_records import RecordWalker, parse
+from flightlog.readers.raw import RawRecording, RawSignal, check_alignable, isolated_times
 from flightlog.units import convert
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -88,10 +97,14 @@ class _TopicSamples:
         self.paths = [parse_field_path(spec.field or "") for spec in specs]
         self.time_ns: list[int] = []
         self.values: list[list[float]] = [[] for _ in specs]
+        self.out_of_range: list[int] = []
 
     def add(self, message: Any, time_ns: int) -> None:
-        self.time_ns.append(time_ns)
-        for spec, path, column in zip(self.specs, self.paths, self.values, strict=True):
+        if not -(2**63) <= time_ns < 2**63:  # past the year 2262: a damaged stamp
+            self.out_of_range.append(time_ns)
+            return
+        numbers = []
+        for spec, path in zip(self.specs, self.paths, strict=True):
             try:
                 value = field_value(message, path)
             except (KeyError, IndexError, AttributeError, TypeError) as exc:
@@ -99,14 +112,20 @@ class _TopicSamples:
                     f"topic {self.topic}: field {spec.field!r} (signal {spec.name}) not in "
                     f"message{_fields_hint(message)}"
                 ) from exc
-            column.append(_number(value, self.topic, spec))
+            numbers.append(_number(value, self.topic, spec))
+        self.time_ns.append(time_ns)
+        for column, number in zip(self.values, numbers, strict=True):
+            column.append(number)
 
 
 def _number(value: Any, topic: str, spec: SignalSpec) -> float:
     if value is None:
         return np.nan
     if isinstance(value, bool | int | float):
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond float64, as the fast path reads it
+            return math.copysign(math.inf, value)
     raise ChannelMapError(
         f"topic {topic}: field {spec.field!r} (signal {spec.name}) is "
         f"{type(value).__name__}, not a number"
@@ -124,7 +143,7 @@ def _fields_hint(message: Any) -> str:
 
 def read_mcap(
     path: str | Path, mapping: ChannelMap, progress: Callable[[int], None] | None = None,
-    *, fast: bool = True,
+    *, fast: bool = True, record_size_limit: int = RECORD_SIZE_LIMIT,
 ) -> RawRecording:
     """Read the mapped signals of an MCAP file.
 
@@ -140,6 +159,14 @@ def read_mcap(
     fast : bool
         Try the columnar fast path first (it gives the same result); ``False`` reads every
         message through the library's reader and decoders.
+    record_size_limit : int
+        No record, and no chunk once decompressed, longer than this is loaded; longer ones
+        count as damage. [bytes]
+
+    Damage does not stop the library path: damaged records and chunks are skipped, the walk
+    picks up again at the next intact record (:mod:`flightlog.readers.mcap_records`), and each
+    stretch lost is a ``losses`` entry (:mod:`flightlog.readers.mcap_losses`) and a
+    :class:`~flightlog.errors.DataLossWarning`.
 
     Raises
     ------
@@ -158,58 +185,84 @@ def read_mcap(
             pass
         else:
             _check_topics(path, columns, found)
-            return _recording(path, columns, found, [])
+            dropped = _drop_isolated_times(columns)
+            losses = recovery.implausible_times(dropped, _start_ns(columns),
+                                                sum(found.values()), path.stat().st_size)
+            for loss in losses:
+                warnings.warn(recovery.describe(path, loss), DataLossWarning, stacklevel=2)
+            return _recording(path, columns, found, losses)
     topics = {topic: _TopicSamples(topic, mapping.for_topic(topic)) for topic in mapping.topics()}
     counts: dict[str, int] = {}
-    losses: list[dict[str, Any]] = []
+    undecodable: dict[str, list[int]] = {}
+    mismatched: dict[str, list[int]] = {}  # decoded, but without a mapped field or number
+    first_mismatch: dict[str, str] = {}
+    first_error: dict[str, str] = {}
     time_path = parse_field_path(mapping.time.source) if mapping.time.is_field else None
     with path.open("rb") as stream:
-        _check_magic(stream, path)
-        decoders: dict[int, Callable] = {}
-        factories = decoder_factories()
-        reader = NonSeekingReader(stream, validate_crcs=True)
-        good_offset = 0
-        try:
-            for schema, channel, message in reader.iter_messages(log_time_order=False):
+        size = _check_magic(stream, path)
+        with mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ) as data:
+            walker = RecordWalker(data, record_size_limit)
+            decoders: dict[int, Callable] = {}
+            factories = decoder_factories()
+            for number, (schema, channel, message) in enumerate(walker.messages(), 1):
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
                 samples = topics.get(channel.topic)
                 if samples is not None:
                     decoder = decoders.get(channel.id) or _decoder(path, factories, schema, channel)
                     decoders[channel.id] = decoder
-                    decoded = decoder(message.data)
-                    samples.add(decoded, _time_ns(mapping, time_path, decoded, message, channel))
-                good_offset = stream.tell()
-                if progress and counts[channel.topic] % 4096 == 0:
-                    progress(good_offset)
-        except (McapError, struct.error, ValueError, EOFError, OSError) as exc:
-            if isinstance(exc, FlightLogError):
-                raise
-            size = path.stat().st_size
-            losses.append(
-                {
-                    "what": "truncated or damaged",
-                    "detail": str(exc) or type(exc).__name__,
-                    "bytes_total": size,
-                    "bytes_unread": max(size - good_offset, 0),
-                    "messages_recovered": sum(counts.values()),
-                }
-            )
-            warnings.warn(
-                f"{path}: recording is truncated or damaged near byte {good_offset} of {size} "
-                f"({exc or type(exc).__name__}); {sum(counts.values())} messages before it "
-                f"recovered, {size - good_offset} bytes after it lost",
-                DataLossWarning,
-                stacklevel=2,
-            )
-        if progress:
-            progress(path.stat().st_size)
-
-    _check_topics(path, topics, counts)
+                    try:
+                        decoded = decoder(message.data)
+                    except Exception as exc:  # noqa: BLE001 - decoders raise anything on bad bytes
+                        undecodable.setdefault(channel.topic, []).append(message.log_time)
+                        first_error.setdefault(channel.topic, f"{type(exc).__name__}: {exc}")
+                        continue
+                    try:
+                        samples.add(decoded,
+                                    _time_ns(mapping, time_path, decoded, message, channel))
+                    except ChannelMapError as exc:  # the map's fault, unless the file is damaged
+                        mismatched.setdefault(channel.topic, []).append(message.log_time)
+                        first_mismatch.setdefault(channel.topic, str(exc))
+                if progress and number % 4096 == 0:
+                    progress(walker.position)
+    if progress:
+        progress(size)
+    if walker.opening_magic_damaged:
+        warnings.warn(f"{path}: the opening magic bytes are damaged; read as MCAP all the same",
+                      FlightLogWarning, stacklevel=2)
+    for topic, times in mismatched.items():
+        # in an undamaged file, or where no message has the fields, it is the map that is wrong
+        if not walker.damages or not topics[topic].time_ns:
+            raise ChannelMapError(f"{path}: {first_mismatch[topic]}")
+        undecodable.setdefault(topic, []).extend(times)
+        first_error.setdefault(topic, first_mismatch[topic])
+    for topic, times in undecodable.items():
+        if not topics[topic].time_ns:
+            raise RecordingError(
+                f"{path}: topic {topic}: none of its {len(times)} messages decode "
+                f"({first_error[topic]})")
+    _check_topics(path, topics, counts, walker)
+    dropped = _drop_isolated_times(topics)
+    start_ns = _start_ns(topics)
+    losses = recovery.losses(path, size, walker, undecodable, first_error, counts, start_ns)
+    losses += recovery.implausible_times(dropped, start_ns, sum(counts.values()), size)
+    for loss in losses:
+        warnings.warn(recovery.describe(path, loss), DataLossWarning, stacklevel=2)
     return _recording(path, topics, counts, losses)
 
 
-def _check_topics(path: Path, topics: dict[str, Any], counts: dict[str, int]) -> None:
+def _check_topics(path: Path, topics: dict[str, Any], counts: dict[str, int],
+                  walker: RecordWalker | None = None) -> None:
     missing = [topic for topic in topics if topic not in counts]
+    if missing and walker is not None and walker.damages:
+        declared = {channel.topic for channel in walker.channels.values()}
+        first = walker.damages[0]
+        raise RecordingError(
+            f"{path}: topic {', '.join(missing)}: "
+            f"{'every message lost' if set(missing) <= declared else 'not found'} in a "
+            f"damaged recording ({len(walker.damages)} damaged stretch(es), the first "
+            f"{first.what} at byte {first.byte_from}: {first.detail}; it has: "
+            f"{', '.join(sorted(counts)) or 'no messages'})"
+        )
     if missing:
         raise ChannelMapError(
             f"{path}: topic {', '.join(missing)} not in recording "
@@ -217,19 +270,42 @@ def _check_topics(path: Path, topics: dict[str, Any], counts: dict[str, int]) ->
         )
 
 
-def _check_magic(stream: Any, path: Path) -> None:
-    head = stream.read(len(MAGIC))
+def _check_magic(stream: Any, path: Path) -> int:
+    """The file's size, once it is known to start as MCAP does (a damaged magic followed by an
+    intact header record is still MCAP)."""
+    head = stream.read(len(MAGIC) + 9)
     if not head:
         raise RecordingError(f"{path}: file is empty")
-    if head != MAGIC:
+    if head[:len(MAGIC)] != MAGIC and not _header_follows(stream, head):
         raise RecordingError(f"{path}: not an MCAP file (starts with {head[:8]!r})")
+    size = stream.seek(0, 2)
     stream.seek(0)
+    return size
+
+
+def _header_follows(stream: Any, head: bytes) -> bool:
+    if len(head) < len(MAGIC) + 9:
+        return False
+    opcode, length = struct.unpack_from("<BQ", head, len(MAGIC))
+    if opcode != 0x01 or length > 1 << 16:
+        return False
+    body = stream.read(length)
+    try:
+        parse(opcode, body)
+    except Unreadable:
+        return False
+    return True
 
 
 def _decoder(path: Path, factories: tuple[DecoderFactory, ...], schema: Schema | None,
              channel: Any) -> Callable:
     for factory in factories:
-        decoder = factory.decoder_for(channel.message_encoding, schema)
+        try:
+            with contextlib.redirect_stderr(io.StringIO()):  # mcap_ros2 prints parse errors
+                decoder = factory.decoder_for(channel.message_encoding, schema)
+        except Exception as exc:  # noqa: BLE001 - a damaged schema: parsers raise anything
+            return _undecodable(f"schema {schema.name if schema else ''!r} does not parse "
+                                f"({type(exc).__name__}: {exc})")
         if decoder is not None:
             return decoder
     raise RecordingError(
@@ -237,6 +313,13 @@ def _decoder(path: Path, factories: tuple[DecoderFactory, ...], schema: Schema |
         f"{channel.message_encoding!r} with schema encoding "
         f"{schema.encoding if schema else 'none'!r} (supported: json, protobuf, ros2/cdr)"
     )
+
+
+def _undecodable(reason: str) -> Callable:
+    """A decoder for a channel whose schema is damaged: each message is lost for ``reason``."""
+    def decode(data: bytes) -> Any:
+        raise ValueError(reason)
+    return decode
 
 
 def _time_ns(mapping: ChannelMap, time_path: tuple | None, decoded: Any, message: Any,
@@ -250,14 +333,40 @@ def _time_ns(mapping: ChannelMap, time_path: tuple | None, decoded: Any, message
             f"topic {channel.topic}: time field {mapping.time.source!r} not in message"
             f"{_fields_hint(decoded)}"
         ) from exc
-    return stamp_ns(value, mapping.time.unit, f"topic {channel.topic}")
+    try:
+        return stamp_ns(value, mapping.time.unit, f"topic {channel.topic}")
+    except (ValueError, TypeError, OverflowError) as exc:
+        if isinstance(exc, ChannelMapError):
+            raise
+        raise ChannelMapError(
+            f"topic {channel.topic}: time field {mapping.time.source!r} is {value!r}, not a time"
+        ) from exc
+
+
+def _drop_isolated_times(topics: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Drop the samples whose stamp is far from both neighbours (damage, see
+    :func:`~flightlog.readers.raw.isolated_times`); their stamps per topic. [ns]"""
+    dropped = {t: list(s.out_of_range) for t, s in topics.items() if getattr(s, "out_of_range", [])}
+    for topic, samples in topics.items():
+        time_ns = np.asarray(samples.time_ns, dtype=np.int64)
+        flagged = isolated_times((time_ns - (time_ns[0] if time_ns.size else 0)) / _NS)
+        if flagged.any():
+            dropped[topic] = [*dropped.get(topic, []), *time_ns[flagged].tolist()]
+            samples.time_ns = time_ns[~flagged]
+            samples.values = [np.asarray(v, dtype=np.float64)[~flagged] for v in samples.values]
+    return dropped
+
+
+def _start_ns(topics: dict[str, Any]) -> int:
+    """The first mapped sample's time: zero of the recording's relative time. [ns]"""
+    first = [int(np.min(s.time_ns)) for s in topics.values() if len(s.time_ns)]
+    return min(first) if first else 0
 
 
 def _recording(path: Path, topics: dict[str, Any], counts: dict[str, int],
                losses: list[dict[str, Any]]) -> RawRecording:
     """The recording from per-topic samples (``_TopicSamples`` or fast-path ``TopicColumns``)."""
-    first = [int(np.min(s.time_ns)) for s in topics.values() if len(s.time_ns)]
-    start_ns = min(first) if first else 0
+    start_ns = _start_ns(topics)
     signals = []
     for samples in topics.values():
         time = (np.asarray(samples.time_ns, dtype=np.int64) - start_ns) / _NS
@@ -267,4 +376,5 @@ def _recording(path: Path, topics: dict[str, Any], counts: dict[str, int],
     inventory = {
         topic: {"records": n, "used": topic in topics} for topic, n in sorted(counts.items())
     }
+    check_alignable(str(path), signals)
     return RawRecording(str(path), "mcap", signals, start_ns, inventory, losses)

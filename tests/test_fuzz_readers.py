@@ -1,0 +1,69 @@
+"""Hostile recordings: valid MCAP (json, protobuf, ros2) and CSV files, mutated (truncated at and
+inside records, bit flips, bursts, wrong lengths and magic, garbage inserted, bytes deleted,
+corrupt chunks, CRCs, compression names, sizes, encodings). Every read either returns a flight
+table or raises a :class:`~flightlog.errors.FlightLogError` with a one-line message naming the
+file, never anything else, within a time bound; and every message that is still intact is
+recovered (exactly those, where chunk CRCs tell), with the losses reported.
+
+The cases are derandomized, so CI runs the same ones every time; ``tools/fuzz.py`` runs many more.
+"""
+
+from __future__ import annotations
+
+import atexit
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+from corruption import ACCEPTED, CSV_KINDS, KINDS, check_csv_case, check_mcap_case, corpus
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+_FOLDER = tempfile.mkdtemp(prefix="flightlog-fuzz-")
+atexit.register(shutil.rmtree, _FOLDER, ignore_errors=True)
+_CORPUS = corpus(Path(_FOLDER))
+SECONDS_PER_CASE = 2.0
+FUZZ = settings(max_examples=1200, deadline=None, derandomize=True, database=None,
+                suppress_health_check=[HealthCheck.too_slow])
+
+
+@pytest.mark.parametrize("encoding", ["json", "protobuf", "ros2"])
+@FUZZ
+@given(data=st.data())
+def test_mutated_mcap_gives_a_table_or_a_flightlog_error(encoding, data):
+    names = [n for n in _CORPUS.files if n.startswith(encoding)]
+    name = data.draw(st.sampled_from(names), label="file")
+    kind = data.draw(st.sampled_from(KINDS), label="mutation")
+    seed = data.draw(st.integers(0, 2**32 - 1), label="seed")
+    started = time.perf_counter()
+    outcome = check_mcap_case(_CORPUS, name, kind, seed)
+    assert time.perf_counter() - started < SECONDS_PER_CASE, outcome
+    assert outcome.kind in ACCEPTED, outcome
+
+
+@FUZZ
+@given(kind=st.sampled_from(CSV_KINDS), seed=st.integers(0, 2**32 - 1))
+def test_mutated_csv_gives_a_table_or_a_flightlog_error(kind, seed):
+    started = time.perf_counter()
+    outcome = check_csv_case(_CORPUS, kind, seed)
+    assert time.perf_counter() - started < SECONDS_PER_CASE, outcome
+    assert outcome.kind in ACCEPTED, outcome
+
+
+@pytest.mark.parametrize("name", sorted(_CORPUS.files))
+def test_truncation_at_every_record_boundary_keeps_every_whole_message(name):
+    original = _CORPUS.layouts[name]
+    for _, start, _ in original.records:
+        outcome = check_mcap_case(_CORPUS, name, "truncate at record", 0, cut=start)
+        assert outcome.kind in ACCEPTED, outcome
+
+
+def test_the_corpus_holds_every_layout():
+    assert {n.split("-", 1)[1] for n in _CORPUS.files} >= {
+        "zstd-chunked-summary", "lz4-chunked-nosummary", "none-chunked-summary",
+        "unchunked-summary", "unchunked-nosummary"}
+    for name, original in _CORPUS.layouts.items():
+        assert sum(original.totals().values()) == 175, name
+        assert not original.chunked or len(original.spans) > 2, name
