@@ -188,8 +188,10 @@ def _segment_axis(time: np.ndarray, control: np.ndarray, rate: float, axis: str,
     filled = np.interp(time, time[finite], control[finite]) if finite.any() else control
     smooth = median_filter(filled, size=max(3, int(thresholds.smoothing * rate) | 1),
                            mode="nearest")
+    # mirrored at the ends: padding with the last value would make an input that the record
+    # cuts off look like the trim
     reference = median_filter(smooth, size=max(3, int(thresholds.reference_window * rate) | 1),
-                              mode="nearest")
+                              mode="mirror")
     noise = 1.4826 * np.median(np.abs(np.diff(filled))) / np.sqrt(2.0)
     threshold = max(thresholds.noise_factor * noise, thresholds.min_amplitude)
     band = max(3.0 * noise, 0.5 * threshold)
@@ -216,6 +218,14 @@ def _segment_axis(time: np.ndarray, control: np.ndarray, rate: float, axis: str,
         before = trim_before(time[start])
         after = trim_after(time[min(stop, time.size - 1)])
         in_band[start:stop] = False
+        if first == 0 or last >= smooth.size:  # no trim on one side to measure it from
+            start, stop = min(start, first), max(stop, last)
+            row = _classify(time, smooth[start:stop] - (after if first == 0 else before),
+                            start, stop, axis, thresholds)
+            cut = "already under way at the start" if first == 0 else "cut off by the end"
+            rows.append(row | {"kind": "rejected",
+                               "reason": f"{cut} of the record ({row['reason']})"})
+            continue
         if abs(after - before) > threshold:
             rows.append(_classify(time, smooth[start:stop] - before, start, stop, axis,
                                   thresholds) | {"reason": "step to a new trim level, "

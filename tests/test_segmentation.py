@@ -143,3 +143,13 @@ def test_detection_on_flights_flown_by_the_simulator():
     assert totals["truth"] == 72
     assert totals["found"] / totals["truth"] >= 0.98, totals
     assert totals["spurious"] / totals["detections"] <= 0.02, totals
+
+
+def test_a_manoeuvre_cut_off_by_the_record_is_not_reported_as_another():
+    cut = flight(lambda t: modified_3211(t, 0.02, 0.5, start=37.0), duration=40.0)
+    assert segment(cut).query("kind != 'trim'").empty  # only 3 s of its 3.5 s are recorded
+    (row,) = segment(cut, explain=True).query("kind == 'rejected'").itertuples()
+    assert row.reason.startswith("cut off by the end of the record")
+    late = flight(lambda t: modified_3211(t, 0.02, 0.5, start=-1.0), duration=20.0)
+    (row,) = segment(late, explain=True).query("kind == 'rejected'").itertuples()
+    assert row.reason.startswith("already under way at the start of the record")
