@@ -160,10 +160,13 @@ def estimate_flight(
         ols = estimator.equation_error(X, Y, input_names=inputs, output_names=outputs,
                                        output_scale=1.0 / scale)
         results.append(ols)
-        design = np.column_stack([X, np.ones(len(X))])
-        coef = np.linalg.lstsq(design, Y, rcond=None)[0]
-        for k, name in enumerate(outputs):
-            fits[name]["ols"] = design @ coef[:, k]
+        if with_fits:
+            # the table's coefficients, dimensional again; an OLS fit with a bias passes
+            # through the means, which gives the bias back
+            coef = ols.value.reshape(len(outputs), len(inputs)) * scale[:, None]
+            bias = Y.mean(axis=0) - coef @ X.mean(axis=0)
+            for k, name in enumerate(outputs):
+                fits[name]["ols"] = X @ coef[k] + bias[k]
     rows = pd.concat([r.to_frame() for r in results], ignore_index=True)
     lag = max(1, int(round(NOISE_LAG / float(np.median(np.diff(time[mask]))))))
     for name, reason in _noise_only(X, inputs, lag).items():
