@@ -20,6 +20,23 @@ A channel map is TOML::
     scale = "0.16 deg/percent"   # value = raw * scale + offset; numbers or quantities
     offset = "2 deg"
 
+PX4 ULog and ArduPilot DataFlash maps name a message as ``topic``, and may add ``instance = N``
+for a multi-instance message (default 0); a DataFlash signal may leave ``unit`` out where the file
+states it (FMTU). A MATLAB ``.mat`` map names a variable as ``column = "name"``, or a column of a
+matrix as ``column = N`` (counted from 1, as MATLAB's ``data(:, N)``) with ``variable = "name"``::
+
+    [signals.p]
+    variable = "fAttasAilRud1"
+    column = 7
+    unit = "deg/s"
+
+A quaternion becomes ``phi theta psi`` (see :mod:`flightlog.readers.attitude`)::
+
+    [signals.attitude]
+    topic = "vehicle_attitude"
+    field = "q"                  # q[0] q[1] q[2] q[3], scalar first; or four fields, ["Q1", ...]
+    attitude = "quaternion"
+
 Signals with canonical names (:data:`flightlog.schema.CANONICAL`) are converted to that column's
 SI unit; any other signal passes through under its own name in SI.
 """
@@ -41,8 +58,10 @@ from flightlog.units import UREG, convert, parse_unit, si_unit_of
 
 TIME_SOURCES = ("log_time", "publish_time")
 _PATH_SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
-_SIGNAL_KEYS = {"topic", "field", "column", "unit", "scale", "offset"}
-_TIME_KEYS = {"source", "unit", "column"}
+_SIGNAL_KEYS = {"topic", "field", "column", "unit", "scale", "offset", "instance", "variable",
+                "attitude"}
+_TIME_KEYS = {"source", "unit", "column", "variable"}
+ATTITUDES = ("quaternion",)
 
 
 def parse_field_path(path: str) -> tuple[str | int, ...]:
@@ -71,7 +90,8 @@ class TimeSpec:
 
     source: str = "log_time"
     unit: str | None = None
-    column: str | None = None
+    column: str | int | None = None
+    variable: str | None = None
 
     @property
     def is_field(self) -> bool:
@@ -84,17 +104,33 @@ class SignalSpec:
     """One signal of the map: where it is and how to make it physical."""
 
     name: str
-    unit: str
+    unit: str | None
     topic: str | None = None
-    field: str | None = None
-    column: str | None = None
+    field: str | tuple[str, ...] | None = None
+    column: str | int | None = None
     scale: float | str = 1.0
     offset: float | str = 0.0
+    instance: int | None = None
+    variable: str | None = None
+    attitude: str | None = None
 
     @property
     def source(self) -> str:
         """Where the signal comes from, as the ingest report names it."""
-        return self.column if self.column is not None else f"{self.topic}:{self.field}"
+        if self.variable is not None:
+            return f"{self.variable}(:, {self.column})"
+        if self.column is not None:
+            return str(self.column)
+        topic = self.topic if self.instance is None else f"{self.topic}[{self.instance}]"
+        field = self.field if isinstance(self.field, str) else ",".join(self.field or ())
+        return f"{topic}:{field}"
+
+    @property
+    def quaternion_fields(self) -> tuple[str, ...]:
+        """The four fields of a quaternion signal, scalar first: ``q`` gives ``q[0]``..``q[3]``."""
+        if isinstance(self.field, tuple):
+            return self.field
+        return tuple(f"{self.field}[{index}]" for index in range(4))
 
     @property
     def path(self) -> tuple[str | int, ...]:
@@ -111,6 +147,8 @@ class SignalSpec:
         UnitError
             If the unit is unknown or does not convert (message names the signal).
         """
+        if self.unit is None:
+            raise UnitError(f"signal {self.name!r} ({self.source}): no unit in the map or the file")
         try:
             unit = parse_unit(self.unit)
             scale = _quantity(self.scale)
@@ -164,8 +202,11 @@ class ChannelMap:
         }
 
 
-def load_channel_map(path: str | Path) -> ChannelMap:
+def load_channel_map(path: str | Path, *, units_in_file: bool = False) -> ChannelMap:
     """Read a channel map TOML file.
+
+    ``units_in_file``: the recording states its units (DataFlash with FMTU messages), so a
+    signal may leave ``unit`` out; the reader then takes the file's.
 
     Raises
     ------
@@ -180,7 +221,7 @@ def load_channel_map(path: str | Path) -> ChannelMap:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ChannelMapError(f"{path}: channel map is not valid TOML: {exc}") from exc
     try:
-        mapping = channel_map_from_dict(data)
+        mapping = channel_map_from_dict(data, units_in_file=units_in_file)
     except ChannelMapError as exc:
         raise ChannelMapError(f"{path}: {exc}") from exc
     if mapping.aircraft and mapping.aircraft.endswith(".toml"):
@@ -190,15 +231,17 @@ def load_channel_map(path: str | Path) -> ChannelMap:
     return mapping
 
 
-def channel_map_from_dict(data: dict[str, Any]) -> ChannelMap:
-    """Build a :class:`ChannelMap` from parsed TOML, checking every key."""
+def channel_map_from_dict(data: dict[str, Any], *, units_in_file: bool = False) -> ChannelMap:
+    """Build a :class:`ChannelMap` from parsed TOML, checking every key (``units_in_file``: as
+    in :func:`load_channel_map`)."""
     unknown = set(data) - {"time", "signals", "aircraft"}
     if unknown:
         raise ChannelMapError(f"unknown top-level key {', '.join(sorted(unknown))}")
     time_data = data.get("time", {})
     if not isinstance(time_data, dict) or set(time_data) - _TIME_KEYS:
         raise ChannelMapError(f"[time] takes only {', '.join(sorted(_TIME_KEYS))}")
-    time = TimeSpec(**{k: str(v) for k, v in time_data.items()})
+    time = TimeSpec(**{k: _column(v, "[time]") if k == "column" else str(v)
+                       for k, v in time_data.items()})
     if time.is_field:
         parse_field_path(time.source)
     if time.unit is not None:
@@ -208,12 +251,12 @@ def channel_map_from_dict(data: dict[str, Any]) -> ChannelMap:
     if not isinstance(signal_data, dict):
         raise ChannelMapError("[signals] must be a table of [signals.NAME] tables")
     for name, entry in signal_data.items():
-        signals[name] = _signal_spec(name, entry)
+        signals[name] = _signal_spec(name, entry, units_in_file)
     aircraft = data.get("aircraft")
     return ChannelMap(signals, time, None if aircraft is None else str(aircraft))
 
 
-def _signal_spec(name: str, entry: Any) -> SignalSpec:
+def _signal_spec(name: str, entry: Any, units_in_file: bool = False) -> SignalSpec:
     where = f"[signals.{name}]"
     if not isinstance(entry, dict):
         raise ChannelMapError(f"{where} must be a table")
@@ -223,22 +266,66 @@ def _signal_spec(name: str, entry: Any) -> SignalSpec:
             f"{where}: unknown key {', '.join(sorted(unknown))} "
             f"(expected {', '.join(sorted(_SIGNAL_KEYS))})"
         )
-    if "unit" not in entry:
+    attitude = entry.get("attitude")
+    if attitude is not None and attitude not in ATTITUDES:
+        raise ChannelMapError(f"{where}: attitude {attitude!r} is not one of "
+                              f"{', '.join(ATTITUDES)}")
+    if "unit" not in entry and attitude is None and not units_in_file:
         raise ChannelMapError(f"{where}: no unit")
     has_topic = "topic" in entry or "field" in entry
     if has_topic == ("column" in entry):
-        raise ChannelMapError(f"{where}: give either topic and field (MCAP) or column (CSV)")
+        raise ChannelMapError(f"{where}: give either topic and field (MCAP, ULog, DataFlash) or "
+                              "column (CSV, MATLAB)")
     if has_topic and not ("topic" in entry and "field" in entry):
         raise ChannelMapError(f"{where}: needs both topic and field")
+    if "variable" in entry and not isinstance(entry.get("column"), int):
+        raise ChannelMapError(f"{where}: variable takes a column number (column = N)")
     for key in ("scale", "offset"):
         if key in entry and not isinstance(entry[key], int | float | str):
             raise ChannelMapError(f"{where}: {key} must be a number or a quantity string")
-    spec = SignalSpec(name=name, **{k: v if k in ("scale", "offset") else str(v)
-                                    for k, v in entry.items()})
-    if spec.field is not None:
+    instance = entry.get("instance")
+    if instance is not None and (not isinstance(instance, int) or isinstance(instance, bool)
+                                 or instance < 0):
+        raise ChannelMapError(f"{where}: instance must be a whole number from 0, not {instance!r}")
+    values: dict[str, Any] = {}
+    for key, value in entry.items():
+        if key in ("scale", "offset", "instance"):
+            values[key] = value
+        elif key == "column":
+            values[key] = _column(value, where)
+        elif key == "field" and isinstance(value, list):
+            values[key] = _quaternion_fields(value, attitude, where)
+        else:
+            values[key] = str(value)
+    values.setdefault("unit", "1" if attitude else None)
+    spec = SignalSpec(name=name, **values)
+    if attitude is not None:
+        for part in spec.quaternion_fields:
+            parse_field_path(part)
+        return spec
+    if isinstance(spec.field, str):
         parse_field_path(spec.field)
+    if spec.unit is None:
+        return spec
     try:
         spec.to_si(np.zeros(1))
     except UnitError as exc:
         raise ChannelMapError(str(exc)) from exc
     return spec
+
+
+def _column(value: Any, where: str) -> str | int:
+    """A column name (CSV, MATLAB variable) or a matrix column number, counted from 1."""
+    if isinstance(value, bool) or not isinstance(value, int | str):
+        raise ChannelMapError(f"{where}: column must be a name or a number, not {value!r}")
+    if isinstance(value, int) and value < 1:
+        raise ChannelMapError(f"{where}: column numbers count from 1 (as MATLAB's data(:, N)), "
+                              f"not {value}")
+    return value
+
+
+def _quaternion_fields(value: list, attitude: str | None, where: str) -> tuple[str, ...]:
+    if attitude is None or len(value) != 4 or not all(isinstance(v, str) for v in value):
+        raise ChannelMapError(f"{where}: a list of fields is four names for "
+                              'attitude = "quaternion", scalar first')
+    return tuple(value)

@@ -22,10 +22,13 @@ from flightlog.loads import ACCELERATIONS, DERIVATIVE_WINDOW, compute_loads
 from flightlog.readers.csv_reader import read_csv
 from flightlog.readers.mcap_reader import MAGIC, read_mcap
 from flightlog.readers.raw import RawRecording
+from flightlog.readers.ulog import MAGIC as ULOG_MAGIC
+from flightlog.readers.ulog import read_ulog
 from flightlog.report import IngestReport
 from flightlog.timebase import GAP_FACTOR, align
 
 _EPOCH_2000_NS = 946_684_800 * 1_000_000_000
+DATAFLASH = (".bin", ".log")  # their units may come from the file (FMTU)
 OUTPUT_FORMATS = {".parquet": "parquet", ".arrow": "arrow", ".feather": "arrow"}
 
 
@@ -41,14 +44,14 @@ def read_flight(
     progress: Callable[[int], None] | None = None,
     fast: bool = True,
 ) -> pa.Table:
-    """Read an MCAP or CSV recording into a flight table.
+    """Read a recording (MCAP, CSV, PX4 ULog) into a flight table.
 
     Parameters
     ----------
     path : str or Path
-        The recording, ``.mcap`` or ``.csv``.
+        The recording: ``.mcap``, ``.csv``, ``.ulg``.
     mapping : ChannelMap, str or Path, optional
-        Channel map (or its TOML file). Required for MCAP; optional for CSV with
+        Channel map (or its TOML file). Required but for CSV with
         ``name [unit]`` headers.
     aircraft : Aircraft, str or Path, optional
         Aircraft (file or built-in name such as ``bo105``) for the forces and moments; default
@@ -82,7 +85,8 @@ def read_flight(
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
     if not isinstance(mapping, ChannelMap):
-        mapping = load_channel_map(mapping) if mapping is not None else ChannelMap()
+        mapping = (ChannelMap() if mapping is None else
+                   load_channel_map(mapping, units_in_file=path.suffix.lower() in DATAFLASH))
     if aircraft is None and mapping.aircraft is not None:
         aircraft = mapping.aircraft
     if aircraft is not None and not isinstance(aircraft, Aircraft):
@@ -117,9 +121,12 @@ def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | Non
         head = stream.read(len(MAGIC))
     if suffix == ".mcap" or head == MAGIC:
         return read_mcap(path, mapping, progress, fast=fast)
+    if suffix == ".ulg" or head.startswith(ULOG_MAGIC):
+        return read_ulog(path, mapping)
     if suffix in (".csv", ".txt", ""):
         return read_csv(path, mapping)
-    raise RecordingError(f"{path}: unknown recording format {suffix!r} (expected .mcap or .csv)")
+    raise RecordingError(f"{path}: unknown recording format {suffix!r} "
+                         "(expected .mcap, .csv or .ulg)")
 
 
 def _build(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | None,
@@ -167,7 +174,8 @@ def _build(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | No
         aircraft=aircraft.name if aircraft else None,
     )
     metadata = {
-        schema.META_SOURCE: {"path": recording.path, "format": recording.format},
+        schema.META_SOURCE: {"path": recording.path, "format": recording.format,
+                             **recording.metadata},
         schema.META_CHANNEL_MAP: mapping.to_dict(),
         schema.META_AIRCRAFT: aircraft.to_dict() if aircraft else None,
         schema.META_REPORT: report.to_dict(),

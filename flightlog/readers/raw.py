@@ -49,6 +49,8 @@ class RawRecording:
     # what went in: per topic or column, how many records, and whether anything used them
     inventory: dict[str, dict[str, Any]] = field(default_factory=dict)
     losses: list[dict[str, Any]] = field(default_factory=list)
+    # what the file says of itself (parameters, logged messages), kept in the table's metadata
+    metadata: dict[str, Any] = field(default_factory=dict)
 
 
 # A time stamp this far from both its neighbours, which agree with each other, is damage (a bit

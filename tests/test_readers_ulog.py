@@ -1,0 +1,180 @@
+"""PX4 ULog recordings: the real logs in shared/flight-data/ulog, their physics, and bad maps."""
+
+import json
+
+import numpy as np
+import pytest
+from fvsysid import SHARED, require
+from numpy.testing import assert_allclose
+
+from flightlog import ChannelMapError, RecordingError, ingest_report, read_flight
+from flightlog.channel_map import channel_map_from_dict
+from flightlog.errors import DataLossWarning, FlightLogWarning
+from flightlog.readers.attitude import quaternion_to_euler
+from flightlog.schema import table_metadata
+
+ULOG = SHARED / "flight-data" / "ulog"
+FIXED_WING = ULOG / "px4_fixedwing_v6c_takeoff.ulg"
+SITL_QUAD = ULOG / "px4_sitl_quad_events.ulg"
+VTOL = ULOG / "px4_vtol_cubeorange_small.ulg"
+APPENDED = ULOG / "px4_appended_multiple.ulg"
+
+IMU = {
+    **{name: {"topic": "sensor_combined", "field": f"gyro_rad[{i}]", "unit": "rad/s"}
+       for i, name in enumerate("pqr")},
+    **{name: {"topic": "sensor_combined", "field": f"accelerometer_m_s2[{i}]", "unit": "m/s^2"}
+       for i, name in enumerate(("ax", "ay", "az"))},
+    "attitude": {"topic": "vehicle_attitude", "field": "q", "attitude": "quaternion"},
+}
+
+
+def read(path, signals=None, **options):
+    return read_flight(require(path), channel_map_from_dict({"signals": signals or IMU}),
+                       **options)
+
+
+def specific_force(frame):
+    return np.sqrt(frame["ax"] ** 2 + frame["ay"] ** 2 + frame["az"] ** 2)
+
+
+def test_gravity_in_the_specific_force_on_the_ground():
+    # the simulated quad stands on the ground for its first 15 s; the real VTOL for all 6.5 s
+    frame = read(SITL_QUAD).to_pandas()
+    ground = frame[frame["time"] < 14.0]
+    assert_allclose(specific_force(ground).mean(), 9.81, rtol=0.002)
+    assert np.degrees(ground[["p", "q", "r"]].abs().max()).max() < 2.0  # [deg/s]
+    frame = read(VTOL).to_pandas()
+    assert_allclose(specific_force(frame).mean(), 9.81, rtol=0.03)  # a real, biased IMU
+
+
+def test_gyro_rates_integrate_to_the_recorded_attitude_change():
+    # the fixed wing swings through 60 deg of heading, 28 deg of roll and pitch in 1.5 s of
+    # its take-off: the Euler rates from p q r and the attitude, integrated, give the change
+    # that the quaternion attitude records (Padfield Eq. 3.56)
+    frame = read(FIXED_WING).to_pandas().dropna(subset=["p", "phi"])
+    time, p, q, r = (frame[c].to_numpy() for c in ("time", "p", "q", "r"))
+    phi, theta, psi = (frame[c].to_numpy() for c in ("phi", "theta", "psi"))
+    rates = {
+        "phi": p + np.tan(theta) * (q * np.sin(phi) + r * np.cos(phi)),
+        "theta": q * np.cos(phi) - r * np.sin(phi),
+        "psi": (q * np.sin(phi) + r * np.cos(phi)) / np.cos(theta),
+    }
+    moved = 0.0
+    for start in np.arange(0.7, 2.2, 0.5):
+        span = (time >= start) & (time <= start + 0.5)
+        for name, angle in (("phi", phi), ("theta", theta), ("psi", psi)):
+            recorded = angle[span][-1] - angle[span][0]
+            integrated = np.trapezoid(rates[name][span], time[span])
+            assert abs(integrated - recorded) < np.radians(1.5), (start, name)
+            moved = max(moved, abs(recorded))
+    assert moved > np.radians(35)
+
+
+def test_rates_duration_and_absolute_start_as_the_file_says():
+    table = read(FIXED_WING)
+    report = ingest_report(table)
+    rates = {row.name: row.source_rate_hz for row in report.signals}
+    assert rates["p"] == pytest.approx(200, rel=0.01)  # sensor_combined
+    assert rates["phi"] == pytest.approx(20, rel=0.01)  # vehicle_attitude
+    assert report.duration_s == pytest.approx(6.5, abs=0.05)
+    assert report.inventory["sensor_combined"] == {"records": 1297, "used": True}
+    # GPS UTC of the first sample; the log file is named 2025-12-10/01_47_31.ulg
+    start = table_metadata(table)["flightlog.start_time"]["iso"]
+    assert start.startswith("2025-12-10T01:47:3")
+
+
+def test_parameters_and_logged_messages_in_the_metadata():
+    source = table_metadata(read(FIXED_WING))["flightlog.source"]
+    assert source["format"] == "ulog"
+    assert len(source["parameters"]) == 1157
+    assert source["info"]["ver_hw"] == "PX4_FMU_V6C"
+    assert any("Armed by RC" in m["message"] for m in source["messages"])
+    json.dumps(source)  # plain data
+
+
+def test_instances_of_a_multi_instance_topic():
+    outputs = {f"out{i}": {"topic": "actuator_outputs", "field": "output[0]", "unit": "1",
+                           "instance": i} for i in (0, 1)}
+    with pytest.warns(FlightLogWarning, match="data appended"):
+        table = read(APPENDED, outputs)
+    report = ingest_report(table)
+    assert [row.samples_in for row in report.signals] == [95, 96]
+    assert "data appended after the log was closed" in " ".join(report.warnings)
+    assert report.inventory["actuator_outputs[1]"]["used"]
+
+
+def test_dropouts_are_losses():
+    with pytest.warns(DataLossWarning, match="dropout"):
+        report = ingest_report(read(VTOL))
+    (loss,) = report.losses
+    assert (loss["what"], loss["dropouts"], loss["seconds_lost"]) == ("logger dropouts", 1, 0.03)
+    with pytest.raises(RecordingError, match="dropout"):
+        read(VTOL, strict=True)
+
+
+@pytest.mark.parametrize(("signal", "error", "message"), [
+    ({"topic": "sensor_combind", "field": "gyro_rad[0]", "unit": "rad/s"}, ChannelMapError,
+     r"topic 'sensor_combind' not in log \(it has: .*sensor_combined"),
+    ({"topic": "sensor_combined", "field": "gyro[0]", "unit": "rad/s"}, ChannelMapError,
+     r"field 'gyro\[0\]' \(signal p\) not in message \(it has: timestamp, gyro_rad\[0\]"),
+    ({"topic": "sensor_combined", "field": "gyro_rad[0]", "unit": "rad/s", "instance": 2},
+     ChannelMapError, "topic sensor_combined has no instance 2 \\(it has instance 0\\)"),
+])
+def test_map_that_does_not_fit_the_log(signal, error, message):
+    with pytest.raises(error, match=message) as caught:
+        read(FIXED_WING, {"p": signal})
+    assert str(FIXED_WING) in str(caught.value)
+
+
+def test_not_a_ulog_and_a_cut_header(tmp_path):
+    mapping = channel_map_from_dict({"signals": IMU})
+    garbage = tmp_path / "bad.ulg"
+    garbage.write_bytes(b"not a log at all" * 10)
+    with pytest.raises(RecordingError, match="bad.ulg: not a ULog file"):
+        read_flight(garbage, mapping)
+    cut = tmp_path / "cut.ulg"
+    cut.write_bytes(require(FIXED_WING).read_bytes()[:2000])  # inside the definitions
+    with pytest.raises((RecordingError, ChannelMapError), match="cut.ulg"):
+        read_flight(cut, mapping)
+
+
+def test_a_truncated_log_keeps_what_was_written(tmp_path):
+    cut = tmp_path / "cut.ulg"
+    cut.write_bytes(require(FIXED_WING).read_bytes()[:200_000])
+    frame = read_flight(cut, channel_map_from_dict({"signals": IMU})).to_pandas()
+    assert 1.0 < frame["time"].iloc[-1] < 6.0
+
+
+@pytest.mark.parametrize(("angles", "axis"), [
+    ((0.3, 0.0, 0.0), "x"), ((0.0, -0.4, 0.0), "y"), ((0.0, 0.0, 2.5), "z"),
+])
+def test_quaternion_of_a_single_axis_rotation(angles, axis):
+    # body-to-NED, scalar first: a rotation by a about one body axis is
+    # [cos(a/2), sin(a/2) e]; it must come out as that Euler angle alone
+    angle = sum(angles)
+    e = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}[axis]
+    q = np.array([[np.cos(angle / 2), *(np.sin(angle / 2) * np.array(e))]])
+    assert_allclose(np.ravel(quaternion_to_euler(q)), angles, atol=1e-12)
+
+
+def test_quaternion_of_a_known_attitude():
+    # psi 120 deg, theta 20 deg, phi -30 deg as the product q_z q_y q_x (Hamilton)
+    phi, theta, psi = np.radians([-30.0, 20.0, 120.0])
+    w = (np.cos(phi / 2) * np.cos(theta / 2) * np.cos(psi / 2)
+         + np.sin(phi / 2) * np.sin(theta / 2) * np.sin(psi / 2))
+    x = (np.sin(phi / 2) * np.cos(theta / 2) * np.cos(psi / 2)
+         - np.cos(phi / 2) * np.sin(theta / 2) * np.sin(psi / 2))
+    y = (np.cos(phi / 2) * np.sin(theta / 2) * np.cos(psi / 2)
+         + np.sin(phi / 2) * np.cos(theta / 2) * np.sin(psi / 2))
+    z = (np.cos(phi / 2) * np.cos(theta / 2) * np.sin(psi / 2)
+         - np.sin(phi / 2) * np.sin(theta / 2) * np.cos(psi / 2))
+    q = np.array([[w, x, y, z], [2 * w, 2 * x, 2 * y, 2 * z], [0, 0, 0, 0]])
+    out = np.column_stack(quaternion_to_euler(q))
+    assert_allclose(out[:2], [[phi, theta, psi]] * 2, atol=1e-12)  # normalised
+    assert np.isnan(out[2]).all()
+
+
+def test_heading_is_unwrapped():
+    psi = np.radians([170.0, 179.0, -178.0, -170.0])
+    q = np.column_stack([np.cos(psi / 2), 0 * psi, 0 * psi, np.sin(psi / 2)])
+    assert_allclose(np.degrees(quaternion_to_euler(q)[2]), [170, 179, 182, 190], atol=1e-9)
