@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from flightlog.errors import RecordingError
+from flightlog.errors import ChannelMapError, RecordingError
 
 
 @dataclass(frozen=True)
@@ -90,6 +90,23 @@ def isolated_times(time: np.ndarray) -> np.ndarray:
 def _distinct(time: np.ndarray) -> np.ndarray:
     """The distinct time stamps in order; no sort when they already increase."""
     return time if (np.diff(time) > 0).all() else np.unique(time)
+
+
+def check_distinct(path: str, signals: list[RawSignal]) -> None:
+    """Raise where two map entries give the same column (``phi`` mapped and from a quaternion).
+
+    Raises
+    ------
+    ChannelMapError
+    """
+    sources: dict[str, list[str]] = {}
+    for signal in signals:
+        sources.setdefault(signal.name, []).append(signal.source)
+    repeated = {name: where for name, where in sources.items() if len(where) > 1}
+    if repeated:
+        name, where = next(iter(repeated.items()))
+        raise ChannelMapError(f"{path}: more than one map entry gives {name} "
+                              f"({', '.join(where)})")
 
 
 def check_alignable(path: str, signals: list[RawSignal]) -> None:

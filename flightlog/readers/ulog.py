@@ -28,7 +28,13 @@ from pyulog import ULog
 from flightlog.channel_map import ChannelMap, SignalSpec
 from flightlog.errors import ChannelMapError, DataLossWarning, FlightLogWarning, RecordingError
 from flightlog.readers.attitude import euler_signals
-from flightlog.readers.raw import RawRecording, RawSignal, check_alignable, isolated_times
+from flightlog.readers.raw import (
+    RawRecording,
+    RawSignal,
+    check_alignable,
+    check_distinct,
+    isolated_times,
+)
 
 MAGIC = b"ULog\x01\x12\x35"
 GPS_TOPICS = ("vehicle_gps_position", "sensor_gps")
@@ -101,6 +107,7 @@ def read_ulog(path: str | Path, mapping: ChannelMap) -> RawRecording:
     inventory = {_name(name, multi): {"records": int(d.data["timestamp"].size),
                                       "used": (name, multi) in groups}
                  for (name, multi), d in sorted(datasets.items())}
+    check_distinct(str(path), signals)
     check_alignable(str(path), signals)
     return RawRecording(str(path), "ulog", signals, _utc_start_ns(datasets, start_us),
                         inventory, losses, _metadata(ulog, start_us))
