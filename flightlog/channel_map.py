@@ -117,8 +117,8 @@ class SignalSpec:
     @property
     def source(self) -> str:
         """Where the signal comes from, as the ingest report names it."""
-        if self.variable is not None:
-            return f"{self.variable}(:, {self.column})"
+        if self.variable is not None or isinstance(self.column, int):
+            return f"{self.variable or ''}(:, {self.column})"
         if self.column is not None:
             return str(self.column)
         topic = self.topic if self.instance is None else f"{self.topic}[{self.instance}]"

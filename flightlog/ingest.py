@@ -22,6 +22,7 @@ from flightlog.loads import ACCELERATIONS, DERIVATIVE_WINDOW, compute_loads
 from flightlog.readers.csv_reader import read_csv
 from flightlog.readers.dataflash import HEAD as DATAFLASH_HEAD
 from flightlog.readers.dataflash import read_dataflash
+from flightlog.readers.matlab import read_matlab
 from flightlog.readers.mcap_reader import MAGIC, read_mcap
 from flightlog.readers.raw import RawRecording
 from flightlog.readers.ulog import MAGIC as ULOG_MAGIC
@@ -46,12 +47,12 @@ def read_flight(
     progress: Callable[[int], None] | None = None,
     fast: bool = True,
 ) -> pa.Table:
-    """Read a recording (MCAP, CSV, PX4 ULog, ArduPilot DataFlash) into a flight table.
+    """Read a recording (MCAP, CSV, PX4 ULog, ArduPilot DataFlash, MATLAB) into a flight table.
 
     Parameters
     ----------
     path : str or Path
-        The recording: ``.mcap``, ``.csv``, ``.ulg``, ``.bin`` or ``.log``.
+        The recording: ``.mcap``, ``.csv``, ``.ulg``, ``.bin`` or ``.log``, ``.mat``.
     mapping : ChannelMap, str or Path, optional
         Channel map (or its TOML file). Required but for CSV with
         ``name [unit]`` headers.
@@ -127,10 +128,12 @@ def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | Non
         return read_ulog(path, mapping)
     if suffix in DATAFLASH or head.startswith(DATAFLASH_HEAD):
         return read_dataflash(path, mapping)
+    if suffix == ".mat":
+        return read_matlab(path, mapping)
     if suffix in (".csv", ".txt", ""):
         return read_csv(path, mapping)
     raise RecordingError(f"{path}: unknown recording format {suffix!r} "
-                         "(expected .mcap, .csv, .ulg, .bin or .log)")
+                         "(expected .mcap, .csv, .ulg, .bin, .log or .mat)")
 
 
 def _build(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | None,
