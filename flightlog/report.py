@@ -53,8 +53,10 @@ class IngestReport:
             table.add_column(name, justify="left" if name in ("signal", "source", "notes")
                              else "right")
         for row in self.signals:
+            out_of_range = ("out of range" if not row.unit_hint
+                            else f"out of range (unit probably {row.unit_hint})")
             notes = [f"{n} {what}" for n, what in ((row.invalid, "non-finite"),
-                                                  (row.out_of_range, "out of range"),
+                                                  (row.out_of_range, out_of_range),
                                                   (row.out_of_order, "backward steps sorted"),
                                                   (row.duplicates, "repeated stamps averaged"))
                      if n]

@@ -5,6 +5,11 @@ the signals). Interpolation never invents data: grid points outside a signal's o
 sample, and grid points inside a gap longer than ``gap_factor`` of the signal's median sample
 period, are null (NaN here, null in the flight table). Timestamps that go backwards are sorted and
 samples sharing a timestamp are averaged; both are counted and reported, never hidden.
+
+Samples beyond a signal's physical bound (``flightlog.schema.Signal.limit``) are dropped. When
+more than a few go, in runs rather than as isolated spikes, and the numbers would fit the bound
+in a common smaller unit (a rate in deg/s mapped as rad/s), the warning and the report say that
+the mapped unit is probably wrong and which unit would fit.
 """
 
 from __future__ import annotations
@@ -14,11 +19,20 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from flightlog.errors import FlightLogWarning, RecordingError
+from flightlog.errors import FlightLogWarning, RecordingError, UnitError
 from flightlog.readers.raw import RawSignal
 from flightlog.schema import CANONICAL
+from flightlog.units import compatible, convert, parse_unit
 
 GAP_FACTOR = 3.0
+# More samples than this beyond the physical bound, most of them next to another, are a wrong
+# unit rather than spikes: then a unit of COMMON_UNITS that fits the bound is named.
+FEW_SAMPLES = 5
+# Units a recording may hold a signal in, smaller than its SI unit, by that SI unit.
+COMMON_UNITS = {"rad/s": ("deg/s",), "rad": ("deg",), "rad/s^2": ("deg/s^2",),
+                "m/s": ("knot", "km/h", "ft/s"), "m/s^2": ("ft/s^2", "cm/s^2")}
+# A unit fits when the largest value in it lies within the bound and above this share of it.
+PLAUSIBLE_SHARE = 0.01
 
 
 @dataclass
@@ -39,6 +53,7 @@ class AlignmentStats:
     gap_seconds: float = 0.0
     samples_out: int = 0
     nulls: int = 0
+    unit_hint: str = ""
 
     def to_dict(self) -> dict:
         """The row as plain data."""
@@ -133,10 +148,20 @@ def _clean(signal: RawSignal, row: AlignmentStats) -> tuple[np.ndarray, np.ndarr
     row.invalid = int((~finite).sum())
     row.out_of_range = int((finite & ~in_range).sum())
     if row.out_of_range:
-        warnings.warn(
-            f"signal {signal.name} ({signal.source}): {row.out_of_range} samples beyond the "
-            f"physical bound of {limit:g} {signal.unit} dropped (largest "
-            f"{np.abs(values[finite]).max():g})", FlightLogWarning, stacklevel=4)
+        largest = float(np.abs(values[finite]).max())
+        fits = _fitting_units(signal, finite & ~in_range, largest, limit)
+        row.unit_hint = " or ".join(fits)
+        if fits:
+            warnings.warn(
+                f"signal {signal.name} ({signal.source}): {row.out_of_range} samples beyond the "
+                f"physical bound of {limit:g} {signal.unit} dropped (largest {largest:g}): its "
+                f"unit {signal.source_unit} is probably wrong; the values fit "
+                f"{' or '.join(fits.values())}", FlightLogWarning, stacklevel=4)
+        else:
+            warnings.warn(
+                f"signal {signal.name} ({signal.source}): {row.out_of_range} samples beyond the "
+                f"physical bound of {limit:g} {signal.unit} dropped (largest {largest:g})",
+                FlightLogWarning, stacklevel=4)
     if row.invalid or row.out_of_range:
         time, values = time[finite & in_range], values[finite & in_range]
     if values.size > 1 and values.min() == values.max():
@@ -154,6 +179,37 @@ def _clean(signal: RawSignal, row: AlignmentStats) -> tuple[np.ndarray, np.ndarr
             stacklevel=4,
         )
     return time, values
+
+
+def _fitting_units(signal: RawSignal, beyond: np.ndarray, largest: float,
+                   limit: float) -> dict[str, str]:
+    """The common units in which the recorded numbers would lie within the physical bound.
+
+    Empty unless more than :data:`FEW_SAMPLES` samples are beyond the bound and most of them
+    lie next to another (a wrong unit scales the whole signal; spikes stand alone). Each unit
+    maps to a note such as ``deg/s (largest 30.2 deg/s = 0.527 rad/s)``.
+    """
+    if beyond.sum() <= FEW_SAMPLES:
+        return {}
+    beside = np.zeros_like(beyond)
+    beside[1:] |= beyond[:-1]
+    beside[:-1] |= beyond[1:]
+    if (beyond & beside).sum() < 0.5 * beyond.sum():
+        return {}
+    try:
+        mapped = parse_unit(signal.source_unit)
+        if not compatible(mapped, parse_unit(signal.unit)):
+            return {}  # a scale bridges them: the recorded numbers are not in a plain unit
+        per_mapped = float(convert(1.0, mapped, signal.unit))
+    except UnitError:
+        return {}
+    recorded = largest / per_mapped  # the largest number as it stands in the recording
+    fits = {}
+    for name in COMMON_UNITS.get(signal.unit, ()):
+        in_si = float(convert(recorded, name, signal.unit))
+        if in_si < largest and PLAUSIBLE_SHARE * limit <= in_si <= limit:
+            fits[name] = f"{name} (largest {recorded:.3g} {name} = {in_si:.3g} {signal.unit})"
+    return fits
 
 
 def _sorted(signal: RawSignal, time: np.ndarray, values: np.ndarray, steps: np.ndarray,

@@ -6,7 +6,14 @@ import pyarrow as pa
 import pytest
 from numpy.testing import assert_allclose
 
-from flightlog import ingest_report, load_aircraft, load_flight, read_flight, write_flight
+from flightlog import (
+    FlightLogWarning,
+    ingest_report,
+    load_aircraft,
+    load_flight,
+    read_flight,
+    write_flight,
+)
 from flightlog.mcap_writer import LOGGER_TOPICS, write_mcap
 from flightlog.schema import CANONICAL, table_metadata, unit_of
 
@@ -149,3 +156,47 @@ def test_columns_are_float64_with_unit_and_description(recording):
     for field in table.schema:
         assert field.type == pa.float64()
         assert field.metadata[b"unit"] and field.metadata[b"description"]
+
+
+def csv_with_roll_rate(path, numbers, unit):
+    t = np.arange(numbers.size) / 100.0
+    lines = [f"time [s],p [{unit}],theta1c [deg]"]
+    lines += [f"{a:.2f},{b:.6g},{np.sin(a):.6g}" for a, b in zip(t, numbers, strict=True)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def rendered(report):
+    from io import StringIO
+
+    from rich.console import Console
+
+    stream = StringIO()
+    report.render(Console(file=stream, width=200))
+    return stream.getvalue()
+
+
+def test_a_rate_recorded_in_deg_per_s_but_mapped_as_rad_per_s_is_reported(tmp_path):
+    t = np.arange(2000) / 100.0
+    in_deg_per_s = 30.0 * np.sin(2 * np.pi * 0.3 * t)  # a 30 deg/s roll, labelled rad/s
+    path = csv_with_roll_rate(tmp_path / "flight.csv", in_deg_per_s, "rad/s")
+    with pytest.warns(FlightLogWarning, match="unit rad/s is probably wrong; the values fit "
+                                              r"deg/s \(largest 30 deg/s = 0.524 rad/s\)"):
+        table = read_flight(path)
+    # the hint is in the report stored with the table
+    report = ingest_report(load_flight(write_flight(table, tmp_path / "flight.parquet")))
+    (row,) = [s for s in report.signals if s.name == "p"]
+    assert row.unit_hint == "deg/s" and row.out_of_range > 1000
+    assert any("probably wrong; the values fit deg/s" in line for line in report.warnings)
+    assert "out of range (unit probably deg/s)" in rendered(report)
+
+
+def test_a_few_spikes_beyond_the_bound_are_not_called_a_wrong_unit(tmp_path):
+    t = np.arange(2000) / 100.0
+    in_rad_per_s = np.deg2rad(30.0) * np.sin(2 * np.pi * 0.3 * t)
+    in_rad_per_s[[500, 900, 1500]] = 40.0  # sensor faults
+    path = csv_with_roll_rate(tmp_path / "flight.csv", in_rad_per_s, "rad/s")
+    with pytest.warns(FlightLogWarning, match="3 samples beyond the physical bound") as caught:
+        report = ingest_report(read_flight(path))
+    assert not any("probably wrong" in str(w.message) for w in caught)
+    assert "3 out of range" in rendered(report) and "unit probably" not in rendered(report)

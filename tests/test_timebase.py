@@ -104,6 +104,39 @@ def test_samples_beyond_physical_bounds_are_dropped_and_counted():
     assert np.abs(aligned["p"]).max() < 0.2
 
 
+def roll_rate_in_deg_per_s(rate=100, duration=20.0):
+    """A roll rate of the size a 3211 gives, 30 deg/s at most, as numbers in deg/s."""
+    t = np.arange(int(duration * rate)) / rate
+    return t, 30.0 * np.sin(2 * np.pi * 0.3 * t) * np.exp(-0.05 * t)
+
+
+def test_a_rate_in_deg_per_s_mapped_as_rad_per_s_is_named_a_wrong_unit():
+    t, numbers = roll_rate_in_deg_per_s()
+    raw = RawSignal("p", t, numbers, "rad/s", "/ahrs/rates:roll_rate", "rad/s")
+    with pytest.warns(FlightLogWarning) as caught:
+        _, _, stats = align([raw])
+    (message,) = [str(w.message) for w in caught]
+    assert "beyond the physical bound of 10 rad/s dropped" in message
+    assert ("its unit rad/s is probably wrong; the values fit deg/s (largest 28.8 deg/s = "
+            "0.502 rad/s)") in message
+    assert stats[0].unit_hint == "deg/s" and stats[0].out_of_range > 100
+
+
+@pytest.mark.parametrize("spikes", [
+    [300, 301, 302, 303, 304],  # a few, side by side
+    list(range(100, 1900, 150)),  # 12, each alone
+], ids=["a few", "isolated"])
+def test_spikes_beyond_the_bound_are_not_a_wrong_unit(spikes):
+    t, numbers = roll_rate_in_deg_per_s()
+    values = np.deg2rad(numbers)  # the same roll rate, now in rad/s as mapped
+    values[spikes] = 50.0  # 50 rad/s: in deg/s it would fit, but these are faults
+    raw = RawSignal("p", t, values, "rad/s", "/ahrs/rates:roll_rate", "rad/s")
+    with pytest.warns(FlightLogWarning, match=f"{len(spikes)} samples beyond") as caught:
+        _, _, stats = align([raw])
+    assert not any("probably wrong" in str(w.message) for w in caught)
+    assert stats[0].out_of_range == len(spikes) and stats[0].unit_hint == ""
+
+
 def test_constant_signal_is_kept_with_a_warning():
     raw = signal("theta0", 100, f=lambda t: 0.2 + 0 * t)
     with pytest.warns(FlightLogWarning, match="constant at 0.2"):
