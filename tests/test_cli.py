@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import signal
 import subprocess
@@ -104,11 +105,37 @@ def test_truncated_recording_recovers_with_report_and_strict_fails(tmp_path, mca
     assert code == 1 and "truncated" in stderr and not strict_out.exists()
 
 
-def test_usage_errors_exit_2(tmp_path, capsys):
-    assert run(capsys, "ingest", tmp_path / "missing.mcap", "-o", tmp_path / "o.parquet")[0] == 2
-    assert run(capsys, "ingest")[0] == 2
-    assert run(capsys, "frobnicate")[0] == 2
-    assert run(capsys, "ingest", tmp_path, "-o", "x.parquet", "--rate", "-5")[0] == 2
+USAGE_ERRORS = [
+    # (what, arguments after the command, message); RECORDING and MAP are a valid pair, so
+    # each case fails for its own reason only
+    ("missing file", ["ingest", "missing.mcap", "-o", "o.parquet"], "missing.mcap' does not exist"),
+    ("no recording", ["ingest"], "Missing argument 'RECORDING'"),
+    ("unknown command", ["frobnicate"], "No such command 'frobnicate'"),
+    ("negative rate", ["ingest", "RECORDING", "--map", "MAP", "-o", "o.parquet", "--rate", "-5"],
+     "Invalid value for '--rate': -5.0 is not in the range x>0"),
+    ("zero rate", ["ingest", "RECORDING", "--map", "MAP", "-o", "o.parquet", "--rate", "0"],
+     "Invalid value for '--rate': 0.0 is not in the range x>0"),
+]
+
+
+@pytest.mark.parametrize(("what", "args", "message"), USAGE_ERRORS,
+                         ids=[u[0] for u in USAGE_ERRORS])
+def test_usage_errors_exit_2(tmp_path, mcap, capsys, what, args, message):
+    files = {"RECORDING": mcap[0], "MAP": mcap[1]}
+    args = [files.get(a, tmp_path / a if a.endswith((".mcap", ".parquet")) else a) for a in args]
+    code, _, stderr = run(capsys, *args)
+    assert code == 2
+    assert message in stderr, stderr
+    assert not list(tmp_path.glob("*o.parquet*"))
+
+
+def test_a_rate_in_deg_per_s_mapped_as_rad_per_s_is_said_in_the_report(tmp_path, capsys):
+    rows = [f"{k / 100:.2f},{30 * math.sin(0.02 * k):.4f}" for k in range(2000)]
+    path = write_file(tmp_path, "f.csv", "time [s],p [rad/s]\n" + "\n".join(rows) + "\n")
+    code, stdout, _ = run(capsys, "ingest", path, "-o", tmp_path / "f.parquet")
+    assert code == 0  # the rest of the recording is kept
+    assert "out of range (unit probably deg/s)" in stdout
+    assert "its unit rad/s is probably wrong; the values fit deg/s" in " ".join(stdout.split())
 
 
 def test_unknown_output_format(tmp_path, mcap, capsys):
