@@ -16,7 +16,7 @@ import pyarrow as pa
 
 from flightlog.atomic import write_csv
 from flightlog.errors import FlightLogError, FlightLogWarning
-from flightlog.estimation import estimate_flight
+from flightlog.estimation import PRIMARY, estimate_flight
 from flightlog.ingest import read_flight, write_flight
 from flightlog.segmentation import segment
 from flightlog.verification import plot_verification, verify
@@ -35,6 +35,45 @@ class DemoResult:
     derivatives: pd.DataFrame
     verification: pd.DataFrame
     written: list[Path]
+
+    def headline(self) -> dict[str, float]:
+        """The figures the README quotes; see :func:`headline`."""
+        return headline(self.derivatives, self.verification)
+
+    def summary(self) -> str:
+        """The headline figures as one sentence."""
+        figures = self.headline()
+        return (f"RBFN delta method against the truth: median error "
+                f"{100 * figures['primary_median']:.2f} % over the {len(PRIMARY)} primary "
+                f"derivatives, {100 * figures['nonzero_median']:.2f} % over the "
+                f"{figures['nonzero']:.0f} non-zero ones (90th percentile "
+                f"{100 * figures['nonzero_p90']:.1f} %); predicting the sweep flight's loads: "
+                f"Theil {figures['theil_min']:.3f}-{figures['theil_max']:.3f}, R^2 "
+                f"{figures['r2_min']:.3f} or more")
+
+
+def headline(derivatives: pd.DataFrame, verification: pd.DataFrame) -> dict[str, float]:
+    """The demonstration's figures, from its derivatives (with ``truth``) and verification tables.
+
+    Returns
+    -------
+    dict
+        ``primary_median``: median relative error of the RBFN delta method over
+        :data:`flightlog.estimation.PRIMARY`; ``nonzero_median``, ``nonzero_p90`` and
+        ``nonzero``: median, 90th percentile and count over every derivative whose truth is
+        not zero; ``theil_min``, ``theil_max``, ``r2_min``: Theil's U and R^2 over the
+        predicted outputs.
+    """
+    rbfn = derivatives[derivatives["method"] == "rbfn"].set_index("derivative")
+    nonzero = rbfn[rbfn["truth"] != 0]
+    errors = ((nonzero["value"] - nonzero["truth"]) / nonzero["truth"]).abs()
+    return {"primary_median": float(errors[list(PRIMARY)].median()),
+            "nonzero_median": float(errors.median()),
+            "nonzero_p90": float(errors.quantile(0.9)),
+            "nonzero": len(errors),
+            "theil_min": float(verification["theil"].min()),
+            "theil_max": float(verification["theil"].max()),
+            "r2_min": float(verification["r2"].min())}
 
 
 def run_demo(output_dir: Path, fixtures: Path = FIXTURES) -> DemoResult:

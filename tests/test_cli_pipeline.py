@@ -5,11 +5,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from flightlog.cli import main
-from flightlog.estimation import LOWPASS
+from flightlog.demo import headline
+from flightlog.estimation import LOWPASS, PRIMARY
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
 
@@ -60,7 +62,13 @@ def test_segment_estimate_verify_review_on_a_simulated_flight(simulated, tmp_pat
     code, out, err = run(capsys, "estimate", simulated, "--map", map_path, "--segments",
                          segments, "--per-segment", "--outputs", "M", "--inputs", "q,theta1s",
                          "-o", per_segment)
-    assert code == 0, err and "segment" in out
+    assert code == 0, err
+    rows = pd.read_csv(per_segment)
+    # one row set per manoeuvre, not one pooled fit
+    assert list(rows["segment"]) == [0, 0, 1, 1, 2, 2]
+    assert list(rows["kind"].astype(str)) == ["3211", "3211", "doublet", "doublet", "sweep",
+                                              "sweep"]
+    assert "6 derivatives of flight.mcap" in out, out
     code, out, err = run(capsys, "review", simulated, "--map", map_path, "-o",
                          tmp_path / "per_segment.rrd", "--derivatives", per_segment)
     assert code == 0, err
@@ -110,10 +118,26 @@ def test_segments_of_another_flight_are_refused(tmp_path, capsys):
     assert code == 1 and "reach outside the flight" in err
 
 
-def test_csv_fixture_with_an_aircraft_gives_the_mcap_derivatives(capsys):
-    code, out, err = run(capsys, "estimate", FIXTURES / "bo105_80kt_3211.csv", "--aircraft",
-                         "bo105", "--outputs", "L", "--inputs", "p,theta1c")
-    assert code == 0, err and "L_p" in out
+def test_csv_fixture_with_an_aircraft_gives_the_mcap_derivatives(tmp_path, capsys):
+    fixture = FIXTURES / "bo105_80kt_3211"
+    code, out, err = run(capsys, "estimate", fixture.with_suffix(".csv"), "--aircraft", "bo105",
+                         "--outputs", "L", "-o", tmp_path / "csv.csv")
+    assert code == 0, err
+    assert "L_p" in out, out
+    code, _, err = run(capsys, "estimate", fixture.with_suffix(".mcap"), "--map",
+                       fixture.with_suffix(".map.toml"), "--outputs", "L", "-o",
+                       tmp_path / "mcap.csv")
+    assert code == 0, err
+    csv, mcap = (pd.read_csv(tmp_path / f"{name}.csv").set_index("derivative")
+                 for name in ("csv", "mcap"))
+    assert list(csv.index) == list(mcap.index) and len(csv) == 10
+    # the CSV holds every second sample of the MCAP flight: the same derivatives within their
+    # uncertainty (measured: at most 1.8 combined standard deviations apart, L_p 0.04 %,
+    # L_theta1c 0.09 %)
+    apart = (csv["value"] - mcap["value"]).abs() / np.hypot(csv["std"], mcap["std"])
+    assert (apart < 3.0).all(), apart
+    for name in ("L_p", "L_theta1c"):
+        assert csv.loc[name, "value"] == pytest.approx(mcap.loc[name, "value"], rel=0.003)
 
 
 def test_lowpass_default_is_the_librarys(capsys):
@@ -138,7 +162,28 @@ def test_demo_runs_the_pipeline(tmp_path, capsys):
                  "bo105_80kt_3211.rrd", "bo105_80kt_3211.parquet"):
         assert (tmp_path / name).is_file(), name
     derivatives = pd.read_csv(tmp_path / "derivatives.csv")
+    verification = pd.read_csv(tmp_path / "verification.csv")
     rbfn = derivatives[derivatives["method"] == "rbfn"].set_index("derivative")
     assert rbfn.loc["M_q", "value"] == pytest.approx(rbfn.loc["M_q", "truth"], rel=0.02)
-    assert (pd.read_csv(tmp_path / "verification.csv")["r2"] > 0.95).all()
+    assert (verification["r2"] > 0.95).all()
     assert "open the review with: rerun" in out
+
+    # the README's figures for the demo, near what was measured: median error 0.058 % over
+    # the 25 primary derivatives, 0.187 % over the 54 non-zero ones (90th percentile 3.13 %),
+    # M_q 0.008 %; Theil 0.0064-0.0349 and R^2 0.9951 or more on the sweeps
+    nonzero = rbfn[rbfn["truth"] != 0]
+    errors = ((nonzero["value"] - nonzero["truth"]) / nonzero["truth"]).abs()
+    assert len(errors) == 54
+    primary = errors[list(PRIMARY)]
+    assert 0.0004 <= primary.median() <= 0.0008, primary.median()
+    assert 0.0013 <= errors.median() <= 0.0025, errors.median()
+    assert 0.025 <= errors.quantile(0.9) <= 0.04, errors.quantile(0.9)
+    assert errors["M_q"] < 3e-4  # about three times what was measured, beside the 2 % bar
+    assert 0.005 <= verification["theil"].min() <= 0.008, verification["theil"]
+    assert 0.03 <= verification["theil"].max() <= 0.04, verification["theil"]
+    assert verification["r2"].min() > 0.994, verification["r2"]
+    figures = headline(derivatives, verification)
+    assert figures["primary_median"] == pytest.approx(primary.median(), rel=1e-12)
+    assert figures["nonzero_median"] == pytest.approx(errors.median(), rel=1e-12)
+    assert (figures["theil_min"], figures["theil_max"]) == (verification["theil"].min(),
+                                                            verification["theil"].max())
