@@ -57,6 +57,9 @@ def test_default_rbfn_within_15_percent_of_ols(attas):
     # rdot_beta 1.00, rdot_rudder 1.05
     assert_allclose(rbfn.loc[list(COMPARED), "value"], ols.loc[list(COMPARED), "value"],
                     rtol=0.15)
+    # the README's 0.98-1.05 (measured 0.977-1.050)
+    ratio = rbfn.loc[list(COMPARED), "value"] / ols.loc[list(COMPARED), "value"]
+    assert ratio.between(0.97, 1.06).all(), ratio
     assert rbfn.loc[list(COMPARED), "identifiable"].all()
     assert (rbfn.loc[list(COMPARED), "std"] > 0).all()
 
@@ -69,11 +72,15 @@ def test_agreement_does_not_hinge_on_the_kmeans_seed(attas, seed):
 
 
 def test_lowpass_leaves_the_real_records_derivatives_in_place(attas):
-    """Inputs and outputs filtered alike at 2 Hz: least squares moves by at most 1 %, and the
-    delta method stays within 15 % of it (measured RBFN / OLS 0.95-1.03)."""
+    """Inputs and outputs filtered alike at 2 Hz: least squares moves by at most 1.5 %
+    (measured 1.4 %, pdot_aileron), and the delta method stays within 15 % of it (measured
+    RBFN / OLS 0.946-1.028)."""
     rbfn, ols = frames(attas, cutoff=2.0)
     _, raw = frames(attas)
     assert_allclose(ols.loc[list(COMPARED), "value"], raw.loc[list(COMPARED), "value"],
                     rtol=0.015)
     assert_allclose(rbfn.loc[list(COMPARED), "value"], ols.loc[list(COMPARED), "value"],
                     rtol=0.15)
+    # the README's 0.95-1.03
+    ratio = rbfn.loc[list(COMPARED), "value"] / ols.loc[list(COMPARED), "value"]
+    assert ratio.between(0.94, 1.04).all(), ratio

@@ -67,8 +67,11 @@ def test_ols_standard_errors_allow_for_coloured_residuals():
             table = equation_error(X, y, residuals=kind)
             hits.append((table.ci_low <= COEF) & (COEF <= table.ci_high))
     coverage = {kind: np.mean(hits) for kind, hits in covered.items()}
-    # measured: coloured 0.885, white 0.405
+    # measured: coloured 0.885 (531 of 600), white 0.405 (243)
     assert 0.85 <= coverage["coloured"] <= 0.98 and coverage["white"] < 0.6, coverage
+    # within three binomial standard deviations of what was measured
+    assert coverage["coloured"] == pytest.approx(0.885, abs=0.04), coverage
+    assert coverage["white"] == pytest.approx(0.405, abs=0.06), coverage
 
 
 def test_coloured_standard_errors_are_the_bartlett_sum_of_score_autocovariances():
@@ -91,21 +94,32 @@ def test_coloured_standard_errors_are_the_bartlett_sum_of_score_autocovariances(
 
 @pytest.mark.slow
 def test_ols_intervals_on_a_simulated_record_before_and_after_a_lowpass():
-    """5 % Eq. 6 noise on the outputs of the simulated BO 105 at 25 Hz, 16 seeds x 60."""
-    covered = {None: [], 2.0: []}
+    """5 % Eq. 6 noise on the outputs of the simulated BO 105 at 25 Hz, 16 seeds x 60.
+
+    Low-passed, the residuals are coloured: the classical residual-variance standard errors
+    (``residuals="white"``) are then far too small, the default ones are not.
+    """
+    covered = {(None, "coloured"): [], (2.0, "coloured"): [], (2.0, "white"): []}
     for seed in range(16):
         record = simulate_bo105(seed, rate=25, noise=0.0)
         outputs = eq6_noise(record.outputs, 0.05, np.random.default_rng(100 + seed))
         truth = record.derivatives.ravel()
-        for cutoff, hits in covered.items():
+        for (cutoff, residuals), hits in covered.items():
             X, Y = record.inputs, outputs
             if cutoff:
                 X, Y = lowpass(X, 25.0, cutoff), lowpass(Y, 25.0, cutoff)
-            table = equation_error(X, Y)
+            table = equation_error(X, Y, residuals=residuals)
             hits.append((table.ci_low <= truth) & (truth <= table.ci_high))
-    coverage = {cutoff: np.mean(hits) for cutoff, hits in covered.items()}
-    # measured: 0.950 as recorded, 0.941 low-passed at 2 Hz
-    assert all(0.90 <= c <= 0.98 for c in coverage.values()), coverage
+    coverage = {key: np.mean(hits) for key, hits in covered.items()}
+    # measured, of 960: 0.950 as recorded (912), 0.941 low-passed at 2 Hz (903); white
+    # standard errors low-passed 0.558 (536)
+    assert 0.90 <= coverage[None, "coloured"] <= 0.98, coverage
+    assert 0.90 <= coverage[2.0, "coloured"] <= 0.98, coverage
+    assert coverage[2.0, "white"] < 0.6, coverage
+    # and the README's figures, within three binomial standard deviations
+    assert coverage[None, "coloured"] == pytest.approx(0.950, abs=0.02), coverage
+    assert coverage[2.0, "coloured"] == pytest.approx(0.941, abs=0.025), coverage
+    assert coverage[2.0, "white"] == pytest.approx(0.558, abs=0.05), coverage
 
 
 def test_ols_output_scale_and_two_outputs():

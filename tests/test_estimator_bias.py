@@ -26,7 +26,12 @@ def ratios(record, estimator):
     return np.array([value[name] / record.true(*name.split("_")) for name in DAMPING])
 
 
-@pytest.mark.parametrize("alpha", [1e-10, 1.0, 100.0])
+# the largest |ratio| of the Gaussian units alone at each penalty: measured 0.168, 0.054,
+# 0.0027; about three times that where it is far inside the 0.2 of the claim
+SHRUNK = {1e-10: 0.2, 1.0: 0.16, 100.0: 0.01}
+
+
+@pytest.mark.parametrize("alpha", list(SHRUNK))
 def test_gaussian_units_alone_shrink_and_the_linear_tail_does_not(record, alpha):
     # alpha=1e-10 with basis="gaussian" is the paper's recipe: k-means centres, widths from
     # the centres (Eq. 2), plain least squares for the output weights (Eq. 1)
@@ -36,6 +41,7 @@ def test_gaussian_units_alone_shrink_and_the_linear_tail_does_not(record, alpha)
     # measured (L_p M_q Z_w N_r / true): plain 0.01 0.02 0.17 0.06 at alpha 1e-10, all
     # within 0.06 of zero at alpha 1 and 100; augmented 0.96-1.00 at every alpha
     assert np.all(np.abs(plain) < 0.2)
+    assert np.all(np.abs(plain) < SHRUNK[alpha]), plain
     assert_allclose(augmented, 1.0, atol=0.05)
 
 
@@ -48,4 +54,5 @@ def test_default_matches_truth_as_closely_as_ols(record):
     # is errors-in-variables attenuation from the noise on the inputs, shared by OLS
     assert_allclose(default, 1.0, atol=0.05)
     assert_allclose(default, ols_ratio, atol=0.01)
+    assert_allclose(default, ols_ratio, atol=0.003)  # measured: at most 0.0011 apart
 

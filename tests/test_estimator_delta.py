@@ -50,6 +50,7 @@ def test_linear_correlated_inputs_recover_all_60_derivatives():
     relative = np.abs(table.value[big] / truth[big] - 1)
     # measured: median 0.14 %, largest 8.6 % (Y_theta1c, Y_theta0tr: weak side-force cues)
     assert np.median(relative) < 0.02
+    assert np.median(relative) < 0.005  # about three times what was measured
     assert_allclose(table.value[big], truth[big], rtol=0.1)
 
 
@@ -63,6 +64,8 @@ def test_mildly_nonlinear_trace_matches_known_partials():
     rms = np.sqrt(np.mean((table.traces[:, 0] - gradient[:, 0]) ** 2))
     assert rms < 0.05 * np.sqrt(np.mean(gradient[:, 0] ** 2))
     assert np.corrcoef(table.traces[:, 0], gradient[:, 0])[0, 1] > 0.99
+    # measured: 1 - correlation 0.00094; three times that
+    assert np.corrcoef(table.traces[:, 0], gradient[:, 0])[0, 1] > 0.997
 
 
 def test_fast_rbfn_differences_equal_perturbed_predict():

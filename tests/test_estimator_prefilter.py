@@ -88,3 +88,32 @@ def test_flight_table_gaps_are_filtered_apart_and_cutoff_checked():
     assert_allclose(rows["value"], [2.0, -1.0], rtol=1e-9)
     with pytest.raises(EstimationError, match="Nyquist frequency of the flight table, 50 Hz"):
         estimate_flight(frame, inputs=["p", "r"], outputs=["L"], lowpass=60.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("noise", "measured"), [(0.01, 0.879), (0.05, 0.694)])
+def test_without_the_lowpass_noise_on_the_inputs_makes_the_intervals_miss(tmp_path, noise,
+                                                                        measured):
+    """The 16 flights of the coverage test in ``tests/test_estimation.py`` (a 3211 on each
+    control, noise on every sensor, through MCAP), estimated with ``lowpass=None``: the noise
+    on the inputs attenuates the slopes and the 95 % intervals miss, more so the more noise.
+    Low-passed, the same flights give 0.924 and 0.925 (that test)."""
+    from flightlog import read_flight
+    from flightlog.sim.flights import fly, input_sequence
+    from flightlog.sim.recording import write_recording
+
+    covered = []
+    for seed in range(16):
+        frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, noise=noise,
+                           seed=200 + seed)
+        map_path, _ = write_recording(frame, tmp_path / "f.mcap", truth)
+        rows = estimate_flight(read_flight(tmp_path / "f.mcap", map_path), seed=seed,
+                               lowpass=None).derivatives.set_index("derivative")
+        covered += [rows.loc[name, "ci_low"] <= value <= rows.loc[name, "ci_high"]
+                    for name, value in truth["derivatives"].items() if name in rows.index]
+    coverage = np.mean(covered)
+    # measured, of 960: 1 % noise 0.879 (844), 5 % noise 0.694 (666)
+    assert len(covered) == 960
+    assert coverage < 0.90, coverage  # short of the calibrated 0.90-0.98 the low-pass gives
+    # the README's figure, within three binomial standard deviations
+    assert coverage == pytest.approx(measured, abs=3 * np.sqrt(measured * (1 - measured) / 960))

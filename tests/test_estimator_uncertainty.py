@@ -47,6 +47,8 @@ def test_95_percent_intervals_cover_the_true_derivatives():
     coverage = np.mean(covered)
     # measured: 0.950 (912 of 960 intervals; per seed 0.83-1.00)
     assert 0.90 <= coverage <= 0.98
+    # and the README's figure, within three binomial standard deviations of 960 intervals
+    assert coverage == pytest.approx(0.950, abs=0.02)
 
 
 @pytest.mark.slow
@@ -68,5 +70,8 @@ def test_95_percent_intervals_with_noise_on_inputs_too_after_a_lowpass():
             table = delta_derivatives(X, Y, random_state=seed)
             hits.append((table.ci_low <= truth) & (truth <= table.ci_high))
     coverage = {cutoff: np.mean(hits) for cutoff, hits in covered.items()}
-    # measured: 0.911 low-passed (875 of 960), 0.485 as recorded
+    # measured: 0.911 low-passed (875 of 960), 0.485 as recorded (466)
     assert 0.90 <= coverage[2.0] <= 0.98 and coverage[None] < 0.6, coverage
+    # and the README's figures, within three binomial standard deviations of 960 intervals
+    assert coverage[2.0] == pytest.approx(0.911, abs=0.03), coverage
+    assert coverage[None] == pytest.approx(0.485, abs=0.05), coverage
