@@ -74,6 +74,9 @@ def test_detection_rate_across_random_schedules():
     assert totals["truth"] == 240
     assert totals["found"] / totals["truth"] >= 0.98, totals
     assert totals["spurious"] / totals["detections"] <= 0.02, totals
+    # measured: all 240 found (intersection over union 0.9 or more, 235 of them 0.95), no
+    # spurious detection, as the README says
+    assert totals["found"] == 240 and totals["spurious"] == 0, totals
 
 
 def test_five_noise_levels_of_five_percent_all_found():
@@ -143,6 +146,8 @@ def test_detection_on_flights_flown_by_the_simulator():
     assert totals["truth"] == 72
     assert totals["found"] / totals["truth"] >= 0.98, totals
     assert totals["spurious"] / totals["detections"] <= 0.02, totals
+    # measured: all 72 found, no spurious detection, as the README says
+    assert totals["found"] == 72 and totals["spurious"] == 0, totals
 
 
 def test_a_manoeuvre_cut_off_by_the_record_is_not_reported_as_another():

@@ -28,13 +28,31 @@ def points():
     return dict(zip(SPEEDS_KT, trim_points(np.array(SPEEDS_KT) * KNOT, CONFIG), strict=True))
 
 
+# Measured worst |model / Helisim - 1| at 40-120 kt, and where (docs/sim/helisim_comparison.md
+# rounds them to whole percent): N_r 13.1 % (40 kt), X_u 8.7 % (40 kt), M_q 4.9 % (120 kt),
+# M_theta1s 3.8 % (120 kt), Z_w 3.7 % (60-80 kt), L_p 3.5 % (120 kt), Z_theta0 3.1 % (60 kt),
+# Y_v 1.9 %, L_theta1c 1.8 %, N_theta0tr 1.7 %.
+WORST = {"N_r": 0.131, "X_u": 0.087, "M_q": 0.049, "M_theta1s": 0.038, "Z_w": 0.037,
+         "L_p": 0.035, "Z_theta0": 0.031, "Y_v": 0.019, "L_theta1c": 0.018, "N_theta0tr": 0.017}
+
+
 @pytest.mark.parametrize("speed_kt", SPEEDS_KT)
 @pytest.mark.parametrize("name", TARGETS)
 def test_target_derivatives_within_25_percent_of_helisim(points, speed_kt, name):
-    # Measured worst cases at 40-120 kt (docs/sim/helisim_comparison.md): N_r 21 % (40 kt),
-    # X_u 9 %, M_q 5 %, Z_w 4 %, L_p 4 %, M_theta1s 4 %, others <= 3 %.
     ours = derivatives(points[speed_kt], CONFIG)[name]
     assert_allclose(ours, helisim_derivatives(speed_kt)[name], rtol=0.25)
+
+
+def test_worst_target_differences_are_the_documented_ones(points):
+    ours = {speed_kt: derivatives(point, CONFIG) for speed_kt, point in points.items()}
+    worst = {name: max(abs(ours[speed_kt][name] / helisim_derivatives(speed_kt)[name] - 1)
+                       for speed_kt in SPEEDS_KT) for name in TARGETS}
+    # the README's "worst: N_r, 13 %"
+    assert max(worst, key=worst.get) == "N_r"
+    assert worst["N_r"] == pytest.approx(0.13, abs=0.005), worst
+    for name, measured in WORST.items():
+        # within three times what was measured, where that is inside the 25 % target
+        assert worst[name] <= min(3 * measured, 0.25), (name, worst[name])
 
 
 def test_control_derivatives_within_5_percent_where_the_rotor_dominates(points):
