@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 from tools.bench.machine import machine
@@ -22,6 +23,7 @@ def main() -> int:
                         help="run only this bench (e.g. ingest); may be repeated")
     args = parser.parse_args()
     print(machine(), flush=True)
+    started = time.perf_counter()
     failed = []
     scripts = sorted(HERE.glob("bench_*.py"))
     if args.only:
@@ -34,6 +36,7 @@ def main() -> int:
         result = subprocess.run(command, cwd=HERE.parents[1])
         if result.returncode != 0:
             failed.append(script.stem)
+    print(f"\nall benchmarks: {(time.perf_counter() - started) / 60:.1f} min", flush=True)
     if failed:
         print(f"\nfailed: {', '.join(failed)}", file=sys.stderr)
     return 1 if failed else 0

@@ -4,12 +4,15 @@ Compares ``estimator.delta_derivatives`` (shared hidden layer, closed-form centr
 differences, block bootstrap by Gram-matrix reweighting) with a straightforward scikit-learn
 pipeline (StandardScaler + KMeans + Gaussian features + Ridge) fitted per output, perturbed by
 calling ``predict`` at x +/- delta, and bootstrapped by refitting it on circular block
-resamples. The naive bootstrap is timed on a few replicates and scaled to the same count.
+resamples. By default the naive bootstrap is timed on 5 replicates and extrapolated to 200,
+and the output says so; ``--full-bootstrap`` times all 200 (about 3 minutes more).
 
 Usage::
 
-    python tools/bench/bench_estimator.py            # 60 s record, speed ratio
-    python tools/bench/bench_estimator.py --hour     # also peak memory on a one-hour record
+    python tools/bench/bench_estimator.py                   # 60 s record, speed ratio
+    python tools/bench/bench_estimator.py --full-bootstrap  # the naive bootstrap measured whole
+    python tools/bench/bench_estimator.py --hour            # also a one-hour record: time of
+                                                            # 3 runs and peak memory
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from flightlog.sim.flights import fly, input_sequence
 
 N_RESAMPLES = 200
 NAIVE_RESAMPLES = 5
+HOUR_RUNS = 3
 BLOCK = 50
 
 
@@ -96,6 +100,9 @@ def timed(function, *args, repeat=1, **kwargs):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hour", action="store_true", help="measure a one-hour record too")
+    parser.add_argument("--full-bootstrap", action="store_true",
+                        help=f"time the naive bootstrap on all {N_RESAMPLES} replicates instead "
+                             f"of extrapolating from {NAIVE_RESAMPLES}")
     args = parser.parse_args()
 
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -108,29 +115,37 @@ def main() -> None:
     ours, table = timed(delta_derivatives, X, Y, n_resamples=N_RESAMPLES, random_state=0,
                         repeat=3, **names)
     point, _ = timed(naive_mean_derivatives, X, Y, deltas, 0, repeat=3)
-    few, _ = timed(naive_run, X, Y, deltas, NAIVE_RESAMPLES)
-    naive = point + (few - point) * N_RESAMPLES / NAIVE_RESAMPLES
+    if args.full_bootstrap:
+        naive, _ = timed(naive_run, X, Y, deltas, N_RESAMPLES)
+        how = "measured"
+    else:
+        few, _ = timed(naive_run, X, Y, deltas, NAIVE_RESAMPLES)
+        naive = point + (few - point) * N_RESAMPLES / NAIVE_RESAMPLES
+        how = f"extrapolated from {NAIVE_RESAMPLES} replicates"
     print(f"record: {len(X)} samples x {X.shape[1]} inputs -> {Y.shape[1]} outputs, "
           f"{len(table)} derivatives, {N_RESAMPLES} bootstrap replicates")
     print(f"estimator.delta_derivatives: {ours:7.2f} s (point estimates, traces, bootstrap, "
           f"identifiability)")
     print(f"naive scikit-learn pipeline: {point:7.2f} s point estimates only; "
-          f"{naive:7.1f} s with {N_RESAMPLES} replicates (timed on {NAIVE_RESAMPLES}, scaled)")
+          f"{naive:7.1f} s with {N_RESAMPLES} replicates ({how})")
     print(f"speed-up: {point / ours:.1f}x against the naive point estimates alone, "
-          f"{naive / ours:.0f}x with uncertainty")
+          f"{naive / ours:.0f}x with uncertainty ({how})")
 
     if args.hour:
         long_X, long_Y = simulated_record(3600.0)
-        tracemalloc.start()
-        seconds, table = timed(delta_derivatives, long_X, long_Y,
-                               n_resamples=N_RESAMPLES, random_state=0, **names)
+        runs = [timed(delta_derivatives, long_X, long_Y, n_resamples=N_RESAMPLES,
+                      random_state=0, **names)[0] for _ in range(HOUR_RUNS)]
+        tracemalloc.start()  # a run of its own: tracing slows the allocations it counts
+        table = delta_derivatives(long_X, long_Y, n_resamples=N_RESAMPLES, random_state=0,
+                                  **names)
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         traces = table.traces.nbytes
         data = long_X.nbytes + long_Y.nbytes
-        print(f"one-hour record ({len(long_X)} samples): {seconds:.1f} s, peak memory "
-              f"allocated {peak / 2**20:.0f} MiB, of which {traces / 2**20:.0f} MiB are the "
-              f"returned derivative traces (inputs and outputs: {data / 2**20:.0f} MiB)")
+        print(f"one-hour record ({len(long_X)} samples): {min(runs):.1f}-{max(runs):.1f} s "
+              f"over {HOUR_RUNS} runs, peak memory allocated {peak / 2**20:.0f} MiB, of which "
+              f"{traces / 2**20:.0f} MiB are the returned derivative traces (inputs and "
+              f"outputs: {data / 2**20:.0f} MiB)")
 
 
 if __name__ == "__main__":
