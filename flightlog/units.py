@@ -95,3 +95,20 @@ def to_si(values: np.ndarray, source: str | pint.Unit) -> tuple[np.ndarray, str]
 
 def _si_parse(name: str) -> pint.Unit:
     return parse_unit("dimensionless" if name == "1" else name)
+
+
+def derivative_unit(output_unit: str, normalizer: str, input_unit: str) -> str:
+    """SI unit of d(output / normalizer) / d(input), radians dropped (``1/s``, ``m/s^2``)."""
+    quantity = UREG.Quantity(1.0, parse_unit(output_unit) / parse_unit(normalizer)
+                             / parse_unit(input_unit)).to_base_units()
+    powers = {UREG.get_symbol(n): p for n, p in quantity.unit_items() if n != "radian"}
+
+    def product(items):
+        return " ".join(n if abs(p) == 1 else f"{n}^{abs(p):g}" for n, p in items)
+
+    numerator = product((n, p) for n, p in powers.items() if p > 0) or "1"
+    below = [(n, p) for n, p in powers.items() if p < 0]
+    if not below:
+        return numerator
+    denominator = product(below)
+    return f"{numerator}/({denominator})" if len(below) > 1 else f"{numerator}/{denominator}"

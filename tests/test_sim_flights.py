@@ -8,8 +8,12 @@ from flightlog.errors import SimulationError
 from flightlog.schema import CONTROLS
 from flightlog.sim.config import load_bo105
 from flightlog.sim.flights import axis_form, fly, input_sequence
+from flightlog.sim.inputs import Manoeuvre
 from flightlog.sim.linear import dimensional_jacobian
-from flightlog.sim.linearize import derivative_names
+from flightlog.sim.linearize import derivative_names, load_jacobian
+from flightlog.sim.model import state_derivative
+from flightlog.sim.pilot import Pilot, adapted_pilot
+from flightlog.sim.trim import trim
 
 
 def test_holding_pilot_keeps_the_aircraft_near_trim():
@@ -78,3 +82,38 @@ def test_air_data_velocities_keep_the_loads_linear_in_turbulence():
     assert truth["velocity_sensor"] == "inertial"
     with pytest.raises(SimulationError, match="velocity must be one of inertial, air"):
         fly([], 1.0, velocity="pitot")
+
+
+def test_the_adapted_pilot_is_the_holding_pilot_where_the_aircraft_allows():
+    config = load_bo105()
+    point = trim(41.2, config)
+    pilot, free = adapted_pilot(lambda x, u: state_derivative(x, u, config), point.state,
+                                point.controls, load_jacobian(point, config), config)
+    assert pilot == Pilot() and free.all()
+    # at 70 m/s the level-1 model diverges in pitch at 1.3 /s: the pilot tightens his loops
+    # and keeps holding pitch through a longitudinal input
+    point = trim(70.0, config)
+    pilot, free = adapted_pilot(lambda x, u: state_derivative(x, u, config), point.state,
+                                point.controls, load_jacobian(point, config), config)
+    assert pilot.bandwidth == 2.4 and list(free) == [True, False, True, True]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", [0.0, 35.0, 70.0])
+def test_the_nonlinear_model_is_flyable_with_large_inputs_over_the_speed_range(speed):
+    """A 3211 of 4 deg on collective and longitudinal cyclic, 2 deg lateral cyclic and 6 deg
+    tail rotor, 10 s apart: the pilot brings the nonlinear aircraft back to trim."""
+    sizes = {"theta0": 4.0, "theta1s": 4.0, "theta1c": 2.0, "theta0tr": 6.0}
+    schedule = [Manoeuvre(control, "3211", 2.0 + 10.0 * k, np.deg2rad(size), pulse_width=0.3,
+                          ramp_time=0.1) for k, (control, size) in enumerate(sizes.items())]
+    frame, truth = fly(schedule, 50.0, model="level1", speed=speed, output_rate=20.0)
+    attitude = np.rad2deg(frame[["phi", "theta"]].abs().max())
+    rates = np.rad2deg(frame[["p", "q", "r"]].abs().max())
+    settled = frame[frame["time"] > 45.0]
+    trim_theta = truth["theta_rad"]
+    # measured: attitudes up to 38-63 deg, rates up to 53-85 deg/s, back within 2 deg
+    assert attitude.max() < 75.0 and rates.max() < 120.0, (attitude, rates)
+    assert np.rad2deg(np.abs(settled["theta"] - trim_theta).max()) < 5.0
+    assert np.rad2deg(settled[["p", "q", "r"]].abs().max().max()) < 5.0
+    # the inputs were large: the aircraft left the linear range
+    assert attitude.max() > 20.0

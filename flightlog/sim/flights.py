@@ -31,10 +31,13 @@ from flightlog.sim.helisim import helisim_derivatives, helisim_matrices, helisim
 from flightlog.sim.inputs import Manoeuvre, schedule_inputs
 from flightlog.sim.linear import LinearModel, simulate_linear
 from flightlog.sim.linearize import derivatives as level1_derivatives
+from flightlog.sim.linearize import load_jacobian
+from flightlog.sim.local import local_derivatives, local_truth
+from flightlog.sim.model import state_derivative
 from flightlog.sim.noise import add_measurement_noise, dryden_turbulence
-from flightlog.sim.pilot import Pilot
+from flightlog.sim.pilot import Pilot, adapted_pilot
 from flightlog.sim.rigid_body import STATE_NAMES
-from flightlog.sim.simulate import simulate
+from flightlog.sim.simulate import simulate_batch
 from flightlog.sim.trim import trim
 
 MODELS = ("helisim", "level1-linear", "level1")
@@ -46,9 +49,6 @@ MEASURED = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi", *CONTROLS, "ax"
 # response being quick
 AMPLITUDE = {"theta0": np.deg2rad(1.0), "theta1s": np.deg2rad(1.0), "theta1c": np.deg2rad(0.5),
              "theta0tr": np.deg2rad(1.0)}
-
-
-HOLDING_PILOT = Pilot()
 
 
 def input_sequence(shape: str, controls: Sequence[str] = CONTROLS, start: float = 5.0,
@@ -82,10 +82,13 @@ def axis_form(derivatives: dict[str, float], config=None) -> dict[str, float]:
 
 def fly(manoeuvres: Sequence[Manoeuvre], duration: float, *, model: str = "helisim",
         speed: float = 80 * KNOT, noise: float = 0.0, turbulence: float = 0.0, seed: int = 0,
-        output_rate: float = 200.0, pilot: Pilot | None = HOLDING_PILOT,
+        output_rate: float = 200.0, pilot: Pilot | str | None = "adapted",
         velocity: str = "inertial") -> tuple[pd.DataFrame, dict]:
     """Fly a schedule; return the flight (SI, :func:`~flightlog.sim.integrate.flight_frame`
-    columns, noise on the measured ones) and the truth (trim, derivatives, schedule).
+    columns, noise on the measured ones) and the truth (trim, derivatives at trim, schedule;
+    for the nonlinear model also ``local``: the derivatives along the flown trajectory, see
+    :func:`flightlog.sim.local.local_truth`, with their traces as a DataFrame under
+    ``local["traces"]``).
 
     Parameters
     ----------
@@ -105,24 +108,45 @@ def fly(manoeuvres: Sequence[Manoeuvre], duration: float, *, model: str = "helis
         Noise and turbulence seed.
     output_rate : float
         [Hz]
-    pilot : Pilot or None
-        The holding pilot (linear models only); None flies hands off.
+    pilot : "adapted", Pilot or None
+        The holding pilot. ``"adapted"``: the lowest of the pilot bandwidths that holds the
+        aircraft, letting go of a control during its inputs where the aircraft allows
+        (:func:`flightlog.sim.pilot.adapted_pilot`); a :class:`Pilot` flies as given,
+        letting go of every control during its inputs; None flies hands off.
     velocity : {"inertial", "air"}
         What the u v w sensors measure: the aircraft's velocity in the earth frame, as an
         inertial or satellite navigation system gives it, or through the air, as an air-data
         boom does (the aircraft's velocity less the gust, which is what the aerodynamics
         feel).
     """
+    return fly_batch([manoeuvres], duration, model=model, speed=speed, noise=noise,
+                     turbulence=turbulence, seeds=[seed], output_rate=output_rate,
+                     pilot=pilot, velocity=velocity)[0]
+
+
+def fly_batch(schedules: Sequence[Sequence[Manoeuvre]], duration: float, *,
+              model: str = "helisim", speed: float = 80 * KNOT, noise: float = 0.0,
+              turbulence: float = 0.0, seeds: Sequence[int] | None = None,
+              output_rate: float = 200.0, pilot: Pilot | str | None = "adapted",
+              velocity: str = "inertial") -> list[tuple[pd.DataFrame, dict]]:
+    """Fly several schedules from the same trim, as :func:`fly` flies one.
+
+    The nonlinear model integrates them together (about the cost of one flight); ``seeds``
+    gives each flight its noise and turbulence seed (default 0, 1, ...).
+    """
     if model not in MODELS:
         raise SimulationError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
     if velocity not in VELOCITY_SENSORS:
         raise SimulationError(f"velocity must be one of {', '.join(VELOCITY_SENSORS)}, "
                               f"got {velocity!r}")
-    rng = np.random.default_rng(seed)
+    seeds = list(range(len(schedules))) if seeds is None else list(seeds)
+    if len(seeds) != len(schedules):
+        raise SimulationError(f"{len(seeds)} seeds for {len(schedules)} schedules")
+    rngs = [np.random.default_rng(seed) for seed in seeds]
     config = load_bo105()
-    inputs = schedule_inputs(manoeuvres)
-    gusts = _recorded(dryden_turbulence(speed, (turbulence,) * 3, random_state=rng)) \
-        if turbulence > 0 else None
+    inputs = [schedule_inputs(manoeuvres) for manoeuvres in schedules]
+    gusts = [_recorded(dryden_turbulence(speed, (turbulence,) * 3, random_state=rng))
+             if turbulence > 0 else None for rng in rngs]
     if model == "helisim":
         knots = int(round(speed / KNOT))
         if abs(speed / KNOT - knots) > 1.0 or knots % 20:
@@ -139,19 +163,28 @@ def fly(manoeuvres: Sequence[Manoeuvre], duration: float, *, model: str = "helis
             point.state[STATE_NAMES.index("phi")])
         controls = np.asarray(point.controls, dtype=float)
     if model == "level1":
-        frame = simulate(speed, inputs, duration, config=config, output_rate=output_rate,
-                         air_velocity=gusts)
+        trim_state, jacobian = point.state, load_jacobian(point, config)
+
+        def aircraft(x, u):
+            return state_derivative(x, u, config)
     else:
-        frame = simulate_linear(primed, inputs, duration, speed=speed, theta=theta, phi=phi,
-                                trim_controls=controls, config=config,
-                                output_rate=output_rate, air_velocity=gusts, pilot=pilot,
-                                hands_off=flying(manoeuvres))
-    if velocity == "air" and gusts is not None:
-        time = frame["time"].to_numpy()
-        frame[["u", "v", "w"]] -= np.column_stack(
-            [np.interp(time, gusts.time, gusts.drawn[:, axis]) for axis in range(3)])
-    if noise > 0:
-        frame = add_measurement_noise(frame, MEASURED, noise, random_state=rng)
+        linear = LinearModel.from_derivatives(primed, speed, theta, phi, controls,
+                                              config=config)
+        trim_state, jacobian, aircraft = linear.trim_state, linear.jacobian, \
+            linear.state_derivative
+    flown = [_pilot(pilot, manoeuvres, aircraft, trim_state, controls, jacobian, config)
+             for manoeuvres in schedules]
+    if model == "level1":
+        frames = simulate_batch(speed, inputs, duration, config=config,
+                                output_rate=output_rate, air_velocities=gusts, initial=point,
+                                pilot=flown[0][0], hands_off=[h for _, h in flown])
+    else:
+        frames = [simulate_linear(primed, schedule, duration, speed=speed, theta=theta,
+                                  phi=phi, trim_controls=controls, config=config,
+                                  output_rate=output_rate, air_velocity=field,
+                                  pilot=holding, hands_off=hands_off)
+                  for schedule, field, (holding, hands_off) in zip(inputs, gusts, flown,
+                                                                   strict=True)]
     truth = {
         "model": model, "speed_m_s": speed, "theta_rad": theta, "phi_rad": phi,
         "trim_controls": dict(zip(CONTROLS, controls.tolist(), strict=True)),
@@ -160,10 +193,27 @@ def fly(manoeuvres: Sequence[Manoeuvre], duration: float, *, model: str = "helis
         "derivative_convention": "forces per unit mass; moments per axis inertia (L/Ixx, "
                                  "M/Iyy, N/Izz); derivatives_primed: Padfield's L', N'",
         "noise": noise, "turbulence_m_s": turbulence, "velocity_sensor": velocity,
-        "seed": seed,
-        "manoeuvres": [m.as_dict() for m in manoeuvres],
     }
-    return frame, truth
+    flights = []
+    for frame, field, rng, seed, manoeuvres in zip(frames, gusts, rngs, seeds, schedules,
+                                                   strict=True):
+        through_air = frame.copy()
+        if field is not None:
+            time = frame["time"].to_numpy()
+            through_air[["u", "v", "w"]] -= np.column_stack(
+                [np.interp(time, field.time, field.drawn[:, axis]) for axis in range(3)])
+        one = truth | {"seed": seed, "manoeuvres": [m.as_dict() for m in manoeuvres]}
+        if model == "level1":
+            # the aerodynamics see the velocity through the air: linearize there
+            traces = local_derivatives(through_air, config)
+            one["local"] = local_truth(traces, through_air, manoeuvres, config) | {
+                "traces": traces}
+        if velocity == "air":
+            frame = through_air
+        if noise > 0:
+            frame = add_measurement_noise(frame, MEASURED, noise, random_state=rng)
+        flights.append((frame, one))
+    return flights
 
 
 class _recorded:
@@ -179,14 +229,28 @@ class _recorded:
         return self.drawn
 
 
-def flying(manoeuvres: Sequence[Manoeuvre], settle: float = 2.0):
-    """``hands_off(t)``: the controls a pilot is flying an input on (and ``settle`` s after)."""
+def _pilot(pilot, manoeuvres, aircraft, trim_state, trim_controls, jacobian, config):
+    """The pilot of :func:`fly` and where he lets go of the controls."""
+    if pilot is None:
+        return None, None
+    if isinstance(pilot, Pilot):
+        return pilot, flying(manoeuvres)
+    if pilot != "adapted":
+        raise SimulationError(f"pilot must be 'adapted', a Pilot or None, not {pilot!r}")
+    pilot, free = adapted_pilot(aircraft, trim_state, trim_controls, jacobian, config)
+    return pilot, flying(manoeuvres, free=free)
+
+
+def flying(manoeuvres: Sequence[Manoeuvre], settle: float = 2.0,
+           free: Sequence[bool] = (True,) * len(CONTROLS)):
+    """``hands_off(t)``: the controls a pilot is flying an input on (and ``settle`` s after),
+    of those he is ``free`` to let go of."""
 
     def hands_off(t: np.ndarray) -> np.ndarray:
         busy = np.zeros((len(t), len(CONTROLS)), dtype=bool)
         for m in manoeuvres:
             busy[:, CONTROLS.index(m.control)] |= (t >= m.start) & (t <= m.end + settle)
-        return busy
+        return busy & np.asarray(free, dtype=bool)
 
     return hands_off
 

@@ -30,8 +30,8 @@ def rk4(
     ----------
     derivative : callable
         ``derivative(x, k)`` for the state x during step k (inputs held over the step).
-    x0 : array (n,)
-        Initial state.
+    x0 : array (n,) or (batch, n)
+        Initial state (a batch integrates together).
     steps : int
         Number of steps.
     dt : float
@@ -39,9 +39,9 @@ def rk4(
 
     Returns
     -------
-    numpy.ndarray (steps + 1, n)
+    numpy.ndarray (steps + 1, n) or (steps + 1, batch, n)
     """
-    states = np.empty((steps + 1, len(x0)))
+    states = np.empty((steps + 1, *np.shape(x0)))
     states[0] = x0
     x = np.asarray(x0, dtype=float)
     for k in range(steps):

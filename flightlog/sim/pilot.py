@@ -25,11 +25,18 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from flightlog.sim.config import Bo105Config
+
+#: Loop bandwidths a pilot may fly with, lowest first. [rad/s]
+BANDWIDTHS = (0.8, 1.2, 1.6, 2.4, 3.2, 4.0)
+#: Growth rate of the slowest divergence a pilot lets run while he flies an input on that
+#: axis (time to double 10 s: a 3211 with its free response takes under 10 s). [1/s]
+TOLERATED_DIVERGENCE = 0.07
 
 
 @dataclass(frozen=True)
@@ -67,3 +74,65 @@ class Pilot:
             gains[control, angle] = -w**2 / effectiveness
         gains[3, 5] = -2.0 * zeta * w / (jacobian[5, 9] / config.Izz)  # theta0tr: r via N
         return gains
+
+
+def adapted_pilot(state_derivative: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                  trim_state: np.ndarray, trim_controls: np.ndarray, jacobian: np.ndarray,
+                  config: Bo105Config) -> tuple[Pilot, np.ndarray]:
+    """The pilot an aircraft needs, and the controls he can let go of during an input.
+
+    A test pilot flies an unstable aircraft with tighter loops and keeps holding an axis
+    whose divergence is too fast to let run for the length of an input (McRuer's crossover
+    model: the pilot adapts his gain to the aircraft [2]). Of :data:`BANDWIDTHS` the lowest
+    that makes the aircraft, linearized at the trim, stable is taken; a control is let go
+    during its inputs only where the aircraft with that one loop open grows by less than
+    :data:`TOLERATED_DIVERGENCE`.
+
+    Parameters
+    ----------
+    state_derivative : callable
+        ``f(states (..., 9), controls (..., 4)) -> (..., 9)`` of the aircraft model.
+    trim_state : numpy.ndarray, shape (9,)
+        u v w p q r phi theta psi at the trim. [m/s, rad/s, rad]
+    trim_controls : numpy.ndarray, shape (4,)
+        [rad]
+    jacobian : numpy.ndarray, shape (6, 10)
+        Dimensional load Jacobian at the trim (see :meth:`Pilot.gains`).
+    config : Bo105Config
+
+    Returns
+    -------
+    pilot : Pilot
+    free : numpy.ndarray of bool, shape (4,)
+        Per control, whether the pilot leaves it alone while he flies an input on it.
+
+    References
+    ----------
+    [2] D. T. McRuer and H. R. Jex, A review of quasi-linear pilot models, *IEEE Trans.
+        Human Factors in Electronics* HFE-8 (1967) 231-249.
+    """
+    a, b = _linear_system(state_derivative, trim_state, trim_controls)
+
+    def growth(pilot: Pilot, open_loop: int | None = None) -> float:
+        gains = pilot.gains(jacobian, config)[:, :8]
+        if open_loop is not None:
+            gains[open_loop] = 0.0
+        return float(np.linalg.eigvals(a + b @ gains).real.max())
+
+    pilot = next((Pilot(bandwidth=w) for w in BANDWIDTHS if growth(Pilot(bandwidth=w)) < 0),
+                 Pilot(bandwidth=BANDWIDTHS[-1]))
+    free = np.array([growth(pilot, control) < TOLERATED_DIVERGENCE for control in range(4)])
+    return pilot, free
+
+
+def _linear_system(state_derivative, trim_state, trim_controls, step: float = 1e-5):
+    """A (8, 8) and B (8, 4) by central differences, states u v w p q r phi theta (the
+    heading is neutral and left out)."""
+    base = np.concatenate([trim_state, trim_controls])
+    columns = [*range(8), 9, 10, 11, 12]
+    delta = np.zeros((12, 13))
+    delta[np.arange(12), columns] = step
+    both = np.concatenate([base + delta, base - delta])
+    xdot = state_derivative(both[:, :9], both[:, 9:])[:, :8]
+    jacobian = ((xdot[:12] - xdot[12:]) / (2.0 * step)).T
+    return jacobian[:, :8], jacobian[:, 8:]

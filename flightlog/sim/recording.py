@@ -23,8 +23,10 @@ from flightlog.sim.linearize import derivatives
 from flightlog.sim.rigid_body import CONTROL_NAMES, STATE_NAMES
 from flightlog.sim.simulate import simulate
 from flightlog.sim.trim import trim
+from flightlog.traces import read_traces, write_traces
 
 TRUTH_SUFFIX = ".truth.json"
+LOCAL_SUFFIX = ".local.parquet"
 
 
 def write_recording(
@@ -61,12 +63,32 @@ def write_recording(
 
 
 def write_truth(truth: Mapping[str, object], recording: str | Path) -> Path:
-    """Write the truth JSON beside ``recording`` (``<stem>.truth.json``), atomically."""
+    """Write the truth JSON beside ``recording`` (``<stem>.truth.json``), atomically.
+
+    Local derivative traces (``truth["local"]["traces"]``, a DataFrame) go to
+    ``<stem>.local.parquet`` beside it, in the layout of ``flightlog estimate --traces``
+    (``time`` [s] and one float64 column per derivative with its ``unit``), and the JSON
+    names that file under ``local.traces``.
+    """
     recording = Path(recording)
     truth_path = recording.with_name(recording.stem + TRUTH_SUFFIX)
+    truth = dict(truth)
+    if isinstance(truth.get("local", {}).get("traces"), pd.DataFrame):
+        traces_path = recording.with_name(recording.stem + LOCAL_SUFFIX)
+        write_traces(truth["local"]["traces"], traces_path)
+        truth["local"] = truth["local"] | {"traces": traces_path.name}
     with atomic_output(truth_path) as temporary:
         temporary.write_text(json.dumps(truth, indent=2))
     return truth_path
+
+
+def load_truth(path: str | Path) -> dict:
+    """Read a truth JSON, with its local derivative traces (a DataFrame) where it has them."""
+    path = Path(path)
+    truth = json.loads(path.read_text())
+    if isinstance(truth.get("local", {}).get("traces"), str):
+        truth["local"]["traces"] = read_traces(path.with_name(truth["local"]["traces"]))
+    return truth
 
 
 CSV_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "deg/s", "q": "deg/s", "r": "deg/s",
