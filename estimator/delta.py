@@ -10,7 +10,8 @@ difference
     \\frac{\\hat f(x(t) + \\delta_j e_j) - \\hat f(x(t) - \\delta_j e_j)}{2 \\delta_j}
 
 gives a derivative at every sample, a *trace* over time (step 6). Its mean is the paper's
-result (step 7); the median and spread of the trace are reported beside it. (Eq. 3 as
+result (step 7); the median and standard deviation of the trace are reported beside it,
+and the central difference at one given point (the trim a manoeuvre departs from). (Eq. 3 as
 printed has ``2 (x_{i+1} - x_{i-1})`` in the denominator; with ``x_{i+-1} = x_i +- delta``
 that would halve the derivative, so the step-6 form ``[X+ - X-] / (2 delta)`` is used.)
 
@@ -197,6 +198,7 @@ def delta_derivatives(
     confidence_level: float = 0.95,
     output_scale: Sequence[float] | None = None,
     vif_max: float = 100.0,
+    trim_point: Sequence[float] | None = None,
     random_state=None,
 ) -> DerivativeTable:
     """Stability and control derivatives by the delta method, with uncertainty.
@@ -228,6 +230,9 @@ def delta_derivatives(
         Factor per output applied to every reported number (e.g. 1 / mass). [-]
     vif_max : float, default=100.0
         Collinearity limit of :func:`estimator.identifiability.assess_identifiability`.
+    trim_point : sequence of float or None, default=None
+        Inputs at the trim the manoeuvres depart from; the table's ``at_trim`` is the
+        central difference of the model there (NaN without one). [input units]
     random_state : int, RandomState instance or None
         Seed for the network and the bootstrap.
 
@@ -297,13 +302,21 @@ def delta_derivatives(
     flat = traces.reshape(len(X), -1)
     # column by column: whole-array median and std would each copy all traces
     median = np.array([np.median(column) for column in flat.T])
-    spread = np.array([column.std() for column in flat.T])
+    trace_std = np.array([column.std() for column in flat.T])
+    at_trim = np.full(flat.shape[1], np.nan)
+    if trim_point is not None:
+        point = check_array(np.reshape(np.asarray(trim_point, dtype=float), (1, -1)))
+        if point.shape[1] != n_in:
+            raise ValueError(f"trim_point has {point.shape[1]} values for {n_in} inputs")
+        local = _rbfn_traces(model, point, steps)[0] if isinstance(model, RBFN) else \
+            _predict_traces(model, point, steps)
+        at_trim = (local.reshape(n_out, n_in) * scale[:, None]).ravel()
     notes = tuple(ident.reason[j] or notes_all for _ in range(n_out) for j in range(n_in))
     return DerivativeTable(
         output=tuple(o for o in output_names for _ in range(n_in)),
         input=input_names * n_out,
         value=flat.mean(axis=0), std=std.ravel(), ci_low=low.ravel(), ci_high=high.ravel(),
         method="rbfn", identifiable=np.tile(ident.identifiable, n_out), note=notes,
-        median=median, spread=spread, traces=flat,
+        at_trim=at_trim, median=median, trace_std=trace_std, traces=flat,
         confidence_level=confidence_level, model=model,
     )

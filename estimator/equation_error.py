@@ -90,7 +90,8 @@ def equation_error(
     Returns
     -------
     DerivativeTable
-        Method ``"ols"``; ``median`` and ``spread`` are NaN, ``traces`` None.
+        Method ``"ols"``; ``at_trim`` is the coefficient itself (a linear model has one slope),
+        ``median`` and ``trace_std`` are NaN, ``traces`` None.
     """
     if residuals not in RESIDUALS:
         raise ValueError(f"residuals must be one of {RESIDUALS}, got {residuals!r}")
@@ -134,7 +135,7 @@ def equation_error(
         value=value.ravel(), std=std.ravel(),
         ci_low=(value - (half * scale).T).ravel(), ci_high=(value + (half * scale).T).ravel(),
         method="ols", identifiable=np.tile(ident.identifiable, n_out),
-        note=tuple(ident.reason) * n_out, median=nan, spread=nan,
+        note=tuple(ident.reason) * n_out, at_trim=value.ravel(), median=nan, trace_std=nan,
         confidence_level=confidence_level,
     )
 

@@ -8,7 +8,7 @@ import numpy as np
 
 #: Column order of :meth:`DerivativeTable.to_frame`.
 COLUMNS = ("derivative", "output", "input", "value", "std", "ci_low", "ci_high", "method",
-           "identifiable", "note", "median", "spread")
+           "identifiable", "note", "at_trim", "median", "trace_std")
 
 
 @dataclass(frozen=True)
@@ -32,8 +32,14 @@ class DerivativeTable:
         False where the data cannot determine the derivative; ``note`` says why.
     note : tuple of str
         Reason for ``identifiable=False`` or other remarks ("" if none).
-    median, spread : ndarray of shape (n_rows,)
-        Median and standard deviation of the derivative trace over the samples (NaN for OLS).
+    at_trim : ndarray of shape (n_rows,)
+        The derivative at one point, the trim the manoeuvres depart from, where one was
+        given (delta method: the central difference of the network there; OLS: its single
+        coefficient); NaN otherwise. [same]
+    median, trace_std : ndarray of shape (n_rows,)
+        Median and standard deviation of the derivative trace over the samples (NaN for
+        OLS); ``trace_std`` shows how much the local derivative moves, a nonlinearity
+        indicator. [same]
     traces : ndarray of shape (n_samples, n_rows) or None
         Derivative at every sample (delta method only). [same]
     confidence_level : float
@@ -52,8 +58,9 @@ class DerivativeTable:
     method: str
     identifiable: np.ndarray
     note: tuple[str, ...]
+    at_trim: np.ndarray
     median: np.ndarray
-    spread: np.ndarray
+    trace_std: np.ndarray
     traces: np.ndarray | None = None
     confidence_level: float = 0.95
     model: object | None = None
@@ -80,8 +87,8 @@ class DerivativeTable:
             "derivative": self.derivative, "output": self.output, "input": self.input,
             "value": self.value, "std": self.std, "ci_low": self.ci_low,
             "ci_high": self.ci_high, "method": [self.method] * n,
-            "identifiable": self.identifiable, "note": self.note, "median": self.median,
-            "spread": self.spread,
+            "identifiable": self.identifiable, "note": self.note, "at_trim": self.at_trim,
+            "median": self.median, "trace_std": self.trace_std,
         }
         return pd.DataFrame(data, columns=list(COLUMNS))
 

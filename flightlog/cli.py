@@ -189,8 +189,10 @@ def _cutoff(text: str | None) -> float | None:
 @flight_input
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               help="Derivatives CSV to write: derivative, output, input, value (forces per "
-                   "unit mass, moments per axis inertia), std, ci_low, ci_high (95 %), "
-                   "dimensional, unit, method, identifiable, note.")
+                   "unit mass, moments per axis inertia: the mean of the delta-method "
+                   "trace), std, ci_low, ci_high (95 %), dimensional, unit, method, "
+                   "identifiable, note, at_trim (the derivative at the trim: the median "
+                   "inputs over 1 s before each manoeuvre), trace_std, median.")
 @click.option("--method", type=click.Choice(METHODS), default="rbfn", show_default=True,
               help="RBFN delta method, equation-error least squares, or both side by side.")
 @click.option("--window", help="Only samples in T0:T1 [s].")
@@ -213,38 +215,51 @@ def _cutoff(text: str | None) -> float | None:
               help="Zero-phase low-pass of inputs and outputs alike before the fit [Hz]; "
                    "removes the sensor noise in the inputs that biases every estimate. "
                    "'none' fits the data as recorded.")
+@click.option("--traces", "traces_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Parquet file of every derivative's trace: time [s] and one column per "
+                   "derivative (unit in the field metadata); with --method both prefixed "
+                   "rbfn: and ols:.")
 def estimate_command(flight: Path, mapping: Path | None, aircraft: str | None,
                      output: Path | None, method: str, window: str | None, inputs: str | None,
                      outputs: str | None, seed: int, segments_path: Path | None,
                      kind: str | None, axis: str | None, per_segment: bool,
-                     lowpass: str | None) -> None:
+                     lowpass: str | None, traces_path: Path | None) -> None:
     """Estimate stability and control derivatives of FLIGHT.
 
     FLIGHT is a flight table (.parquet, .arrow) or a recording (.mcap with --map, .csv).
     """
     from flightlog.estimation import estimate_flight, estimate_per_segment
+    from flightlog.traces import write_traces
 
+    if per_segment and traces_path:
+        raise click.UsageError("--traces writes the traces of one fit; not with --per-segment")
     table = open_flight(flight, mapping, aircraft)
     options = {"inputs": _names(inputs), "outputs": _names(outputs), "method": method,
                "window": _window(window), "seed": seed, "lowpass": _cutoff(lowpass)}
     if segments_path is None:
         if kind or axis or per_segment:
             raise click.UsageError("--kind, --axis and --per-segment need --segments")
-        derivatives = estimate_flight(table, **options).derivatives
+        chosen = None
     else:
         chosen = _chosen_segments(segments_path, table, kind, axis)
-        derivatives = (estimate_per_segment(table, chosen, **options) if per_segment
-                       else estimate_flight(table, segments=chosen, **options).derivatives)
+    if per_segment:
+        derivatives, traces = estimate_per_segment(table, chosen, **options), None
+    else:
+        result = estimate_flight(table, segments=chosen, **options)
+        derivatives, traces = result.derivatives, result.trace_frame()
     if output:
         write_csv(derivatives, output)
+    if traces_path:
+        write_traces(traces, traces_path)
     columns = [c for c in ("segment", "derivative", "method", "value", "std", "ci_low",
-                           "ci_high", "unit", "identifiable", "note") if c in derivatives]
+                           "ci_high", "at_trim", "unit", "identifiable", "note")
+               if c in derivatives]
     filtered = (f", inputs and outputs low-passed at {options['lowpass']:g} Hz"
                 if options["lowpass"] else "")
     print_frame(derivatives, f"{len(derivatives)} derivatives of {flight.name}{filtered}",
                 columns)
-    if output:
-        stdout.print(f"wrote {output}")
+    for path in filter(None, (output, traces_path)):
+        stdout.print(f"wrote {path}")
 
 
 def _chosen_segments(path: Path, table, kind: str | None, axis: str | None):
@@ -383,8 +398,10 @@ def _input_spec(text: str):
               default="level1-linear", show_default=True,
               help="helisim: linear, Padfield's Helisim derivatives (speeds of 0, 20 ... 140 "
                    "kt); level1-linear: linear, the level-1 model's derivatives at this speed; "
-                   "level1: the nonlinear level-1 model, hands off (no holding pilot; it "
-                   "drifts off trim within tens of seconds, fast above about 50 m/s).")
+                   "level1: the nonlinear level-1 model; its truth file also holds the "
+                   "derivatives along the flown trajectory (.local.parquet beside it). The "
+                   "holding pilot adapts to the model: tighter loops and no letting go of "
+                   "an axis that diverges too fast for it (pitch above about 55 m/s).")
 @click.option("--noise", type=click.FloatRange(0.0, 1.0), default=0.0, show_default=True,
               help="Gaussian measurement noise, standard deviation relative to each signal's.")
 @click.option("--turbulence", type=click.FloatRange(0.0), default=0.0, show_default=True,

@@ -23,9 +23,17 @@ import pyarrow as pa
 import estimator
 from flightlog.aircraft import aircraft_from_dict
 from flightlog.errors import EstimationError, SignalNotFoundError
-from flightlog.schema import CONTROLS, FORCES, META_AIRCRAFT, MOMENTS, STATES, table_metadata
+from flightlog.schema import (
+    CANONICAL,
+    CONTROLS,
+    FORCES,
+    META_AIRCRAFT,
+    MOMENTS,
+    STATES,
+    table_metadata,
+)
 from flightlog.schema import unit_of as column_unit
-from flightlog.units import UREG, parse_unit
+from flightlog.units import derivative_unit
 
 DEFAULT_INPUTS = STATES + CONTROLS
 DEFAULT_OUTPUTS = FORCES + MOMENTS
@@ -42,8 +50,14 @@ PRIMARY = ("X_u", "X_w", "X_q", "X_theta1s", "Y_v", "Y_p", "Y_theta1c", "Y_theta
            "L_theta1s", "M_u", "M_w", "M_q", "M_theta0", "M_theta1s", "N_v", "N_r",
            "N_theta0tr")
 COLUMNS = ["derivative", "output", "input", "value", "std", "ci_low", "ci_high", "dimensional",
-           "unit", "method", "identifiable", "note", "median", "spread"]
-
+           "unit", "method", "identifiable", "note", "at_trim", "trace_std", "median"]
+#: Stretch before each manoeuvre whose median inputs are the trim it departs from. [s]
+TRIM_WINDOW = 1.0
+#: A delta-method trace is called nonlinear over its span when its standard deviation is
+#: more than this fraction of the mean's magnitude and more than NONLINEAR_STD times the
+#: mean's own standard deviation (network noise alone does not move it that far). [-]
+NONLINEAR_SPREAD = 0.1
+NONLINEAR_STD = 3.0
 
 
 @dataclass
@@ -60,12 +74,39 @@ class Estimate:
         Delta-method derivative at each sample, normalized like ``value``, by derivative name.
     fits : dict of str to dict of str to numpy.ndarray
         Per output, the measured column and each method's prediction at ``time``.
+    trim_point : dict of str to float
+        The inputs at the trim ``at_trim`` is taken at (see :func:`trim_point`). [SI]
+    model : regressor or None
+        The delta method's fitted network (inputs to dimensional outputs), None for least
+        squares alone.
     """
 
     derivatives: pd.DataFrame
     time: np.ndarray
     traces: dict[str, np.ndarray] = field(default_factory=dict)
     fits: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    trim_point: dict[str, float] = field(default_factory=dict)
+    model: object | None = None
+
+    def trace_frame(self) -> pd.DataFrame:
+        """Every derivative at every sample used: ``time`` [s] and one column per
+        derivative with its unit in ``attrs["units"]`` (:mod:`flightlog.traces`).
+
+        Columns are named as the ``derivative`` column; with both methods, prefixed
+        ``rbfn:`` and ``ols:``. Least squares has one slope, so its trace is constant.
+        """
+        rows = self.derivatives
+        prefix = rows["method"].nunique() > 1
+        columns: dict[str, np.ndarray] = {"time": self.time}
+        units: dict[str, str] = {}
+        for row in rows.itertuples():
+            name = f"{row.method}:{row.derivative}" if prefix else row.derivative
+            columns[name] = self.traces[row.derivative] if row.method == "rbfn" else \
+                np.full(self.time.size, row.value)
+            units[name] = row.unit
+        frame = pd.DataFrame(columns)
+        frame.attrs["units"] = units
+        return frame
 
 
 def sample_mask(time: np.ndarray, window: tuple[float, float] | None = None,
@@ -125,6 +166,12 @@ def estimate_flight(
     Returns
     -------
     Estimate
+        Its ``derivatives`` have ``value`` (the trace mean, seed paper step 7), ``at_trim``
+        (the derivative at the trim the manoeuvres depart from, :func:`trim_point`) and
+        ``trace_std``; a delta-method derivative whose trace moves by more than
+        ``NONLINEAR_SPREAD`` of its value (and ``NONLINEAR_STD`` times its standard
+        deviation) is called nonlinear in ``note``, and least squares' number beside it an
+        average slope.
 
     Raises
     ------
@@ -152,19 +199,22 @@ def estimate_flight(
             f"only {int(mask.sum())} complete samples in the chosen window and segments, for "
             f"{len(inputs)} inputs; need at least {5 * (len(inputs) + 1)}")
     X, Y = data[mask, :len(inputs)], data[mask, len(inputs):]
-    scale, norm_units = _normalization(table, frame, outputs)
     units = {c: _column_unit(table, c) for c in inputs + outputs}
+    scale, norm_units = _normalization(table, frame, outputs)
+    trim = trim_point(time, data[:, :len(inputs)], mask, segments)
 
     results, fits = [], {name: {"measured": Y[:, k]} for k, name in enumerate(outputs)}
     traces: dict[str, np.ndarray] = {}
+    network = None
     if method in ("rbfn", "both"):
         rbfn = estimator.delta_derivatives(
             X, Y, input_names=inputs, output_names=outputs, output_scale=1.0 / scale,
-            n_resamples=n_resamples, random_state=seed)
+            n_resamples=n_resamples, trim_point=trim, random_state=seed)
         results.append(rbfn)
+        network = rbfn.model
         traces = {name: rbfn.traces[:, i] for i, name in enumerate(rbfn.derivative)}
         if with_fits:
-            predicted = rbfn.model.predict(X)
+            predicted = network.predict(X)
             for k, name in enumerate(outputs):
                 fits[name]["rbfn"] = predicted.reshape(len(X), -1)[:, k]
     if method in ("ols", "both"):
@@ -185,12 +235,63 @@ def estimate_flight(
         chosen = (rows["input"] == name) & rows["identifiable"]
         rows.loc[chosen, "identifiable"] = False
         rows.loc[chosen, "note"] = reason
+    _mark_nonlinear(rows)
     per_output = dict(zip(outputs, scale, strict=True))
     rows["dimensional"] = rows["value"] * rows["output"].map(per_output)
     rows["unit"] = [
-        _derivative_unit(units[o], norm_units[o], units[i])
+        derivative_unit(units[o], norm_units[o], units[i])
         for o, i in zip(rows["output"], rows["input"], strict=True)]
-    return Estimate(rows[COLUMNS], time[mask], traces, fits)
+    return Estimate(rows[COLUMNS], time[mask], traces, fits,
+                    dict(zip(inputs, trim.tolist(), strict=True)), network)
+
+
+def trim_point(time: np.ndarray, X: np.ndarray, mask: np.ndarray,
+               segments: pd.DataFrame | None = None) -> np.ndarray:
+    """The inputs at the trim the manoeuvres depart from.
+
+    The median of each input over the ``TRIM_WINDOW`` (1 s) before each segment's
+    ``t_start``, pooled over the segments; without segments, over the first
+    ``TRIM_WINDOW`` of the chosen samples (``mask``). Samples with a missing input are left
+    out; where none is left, the median over all chosen samples.
+
+    Parameters
+    ----------
+    time : numpy.ndarray, shape (n,)
+        [s]
+    X : numpy.ndarray, shape (n, n_inputs)
+        Inputs, as fitted (low-passed where the fit is). [SI]
+    mask : numpy.ndarray of bool, shape (n,)
+        The samples of the fit.
+    segments : pandas.DataFrame, optional
+        Segments with ``t_start`` [s].
+    """
+    before = np.zeros(time.size, dtype=bool)
+    if segments is not None and len(segments):
+        for start in segments["t_start"]:
+            before |= (time >= start - TRIM_WINDOW) & (time < start)
+    else:
+        first = time[mask].min()
+        before = mask & (time < first + TRIM_WINDOW)
+    before &= np.isfinite(X).all(axis=1)
+    chosen = X[before] if before.any() else X[mask]
+    return np.median(chosen, axis=0)
+
+
+def _mark_nonlinear(rows: pd.DataFrame) -> None:
+    """Note delta-method derivatives whose trace moves over the span, and the least-squares
+    slopes beside them (in place)."""
+    rbfn = rows[rows["method"] == "rbfn"]
+    moving = rbfn["trace_std"] > np.maximum(NONLINEAR_SPREAD * rbfn["value"].abs(),
+                                            NONLINEAR_STD * rbfn["std"].fillna(0.0))
+    for index in rbfn.index[moving & rbfn["identifiable"]]:
+        row = rows.loc[index]
+        swing = row["trace_std"] / abs(row["value"]) if row["value"] else np.inf
+        said = f"nonlinear over the span: the local derivative moves by {swing:.0%} (std)"
+        rows.loc[index, "note"] = "; ".join(filter(None, [row["note"], said]))
+        beside = (rows["method"] == "ols") & (rows["derivative"] == row["derivative"])
+        for other in rows.index[beside]:
+            slope = "an average slope over a nonlinear span (see the rbfn trace)"
+            rows.loc[other, "note"] = "; ".join(filter(None, [rows.loc[other, "note"], slope]))
 
 
 def _lowpass(time: np.ndarray, data: np.ndarray, cutoff: float) -> np.ndarray:
@@ -256,9 +357,12 @@ def _noise_only(X: np.ndarray, inputs: list[str], lag: int, min_autocorrelation:
             for name, r in zip(inputs, correlation, strict=True) if r < min_autocorrelation}
 
 
-def estimate(table: pa.Table | pd.DataFrame, **options) -> pd.DataFrame:
-    """The derivative table of :func:`estimate_flight` (same options)."""
-    return estimate_flight(table, **options).derivatives
+def estimate(table: pa.Table | pd.DataFrame, *, traces: bool = False, **options
+             ) -> pd.DataFrame | tuple[pd.DataFrame, pd.DataFrame]:
+    """The derivative table of :func:`estimate_flight` (same options); with ``traces``, also
+    every derivative's trace (:meth:`Estimate.trace_frame`)."""
+    result = estimate_flight(table, **options)
+    return (result.derivatives, result.trace_frame()) if traces else result.derivatives
 
 
 def estimate_per_segment(table: pa.Table | pd.DataFrame, segments: pd.DataFrame,
@@ -297,23 +401,15 @@ def _normalization(table, frame: pd.DataFrame, outputs: list[str]
 
 
 def _column_unit(table, column: str) -> str:
+    """SI unit of a column: the table's field metadata; for a DataFrame its
+    ``attrs["units"]``, else the canonical unit of a flight-table name."""
     if isinstance(table, pa.Table):
         return column_unit(table, column) or "dimensionless"
-    return "dimensionless"
-
-
-def _derivative_unit(output_unit: str, normalizer: str, input_unit: str) -> str:
-    """SI unit of d(output / normalizer) / d(input), radians dropped (``1/s``, ``m/s^2``)."""
-    quantity = UREG.Quantity(1.0, parse_unit(output_unit) / parse_unit(normalizer)
-                             / parse_unit(input_unit)).to_base_units()
-    powers = {UREG.get_symbol(n): p for n, p in quantity.unit_items() if n != "radian"}
-
-    def product(items):
-        return " ".join(n if abs(p) == 1 else f"{n}^{abs(p):g}" for n, p in items)
-
-    numerator = product((n, p) for n, p in powers.items() if p > 0) or "1"
-    below = [(n, p) for n, p in powers.items() if p < 0]
-    if not below:
-        return numerator
-    denominator = product(below)
-    return f"{numerator}/({denominator})" if len(below) > 1 else f"{numerator}/{denominator}"
+    given = table.attrs.get("units", {})
+    if column in given:
+        return given[column]
+    if column in CANONICAL:
+        return CANONICAL[column].unit
+    raise EstimationError(
+        f"DataFrame column {column!r} has no unit: name it in frame.attrs['units'] "
+        f"(e.g. {{{column!r}: 'rad'}}) or estimate from a flight table")

@@ -8,7 +8,14 @@ import pytest
 from numpy.testing import assert_allclose
 
 from flightlog import EstimationError, SignalNotFoundError, read_flight
-from flightlog.estimation import PRIMARY, estimate_flight, estimate_per_segment, load_derivatives
+from flightlog.estimation import (
+    PRIMARY,
+    estimate,
+    estimate_flight,
+    estimate_per_segment,
+    load_derivatives,
+    trim_point,
+)
 from flightlog.segmentation import segment
 from flightlog.sim.flights import fly, input_sequence
 from flightlog.sim.recording import write_recording
@@ -66,6 +73,64 @@ def test_segments_pool_and_per_segment(flight):
     collective = per_segment[per_segment["axis"] == "theta0"].set_index("derivative")
     assert collective.loc["Z_theta0", "value"] == pytest.approx(
         truth["derivatives"]["Z_theta0"], rel=0.03)
+
+
+def test_on_a_linear_flight_at_trim_is_the_derivative_and_the_traces_are_flat(flight):
+    table, truth = flight
+    rows = estimate_flight(table, n_resamples=20).derivatives.set_index("derivative")
+    at_trim = np.array([abs(rows.loc[n, "at_trim"] / truth["derivatives"][n] - 1)
+                        for n in PRIMARY])
+    flatness = np.array([rows.loc[n, "trace_std"] / abs(rows.loc[n, "value"]) for n in PRIMARY])
+    # measured on the bundled flight: at_trim median 0.07 %, trace_std at most 0.4 % of value
+    assert np.median(at_trim) <= 0.02 and np.median(at_trim) <= 0.003, np.median(at_trim)
+    assert flatness.max() < 0.02, flatness.max()
+    assert not rows["note"].str.contains("nonlinear").any()
+
+
+def test_trim_point_is_the_median_before_each_segment():
+    time = np.arange(0.0, 30.0, 0.1)
+    inputs = np.column_stack([np.where(time < 10, 1.0, 5.0), time])
+    segments = pd.DataFrame({"t_start": [10.0, 20.0], "analysis_end": [15.0, 25.0]})
+    mask = np.ones(time.size, dtype=bool)
+    # 0.9-1 s before 10 s and 20 s: the first column is 1 before 10 s, 5 before 20 s
+    assert_allclose(trim_point(time, inputs, mask, segments), [3.0, 14.45], atol=1e-9)
+    assert_allclose(trim_point(time, inputs, time >= 5.0), [1.0, 5.45], atol=1e-9)
+
+
+def test_traces_of_both_methods_with_units(flight):
+    table, _ = flight
+    derivatives, traces = estimate(table, traces=True, method="both", n_resamples=10,
+                                   inputs=["u", "q", "theta1s"], outputs=["X", "M"])
+    assert list(traces.columns[:3]) == ["time", "rbfn:X_u", "rbfn:X_q"]
+    assert traces.shape[1] == 1 + 2 * 6 and traces["time"].is_monotonic_increasing
+    assert traces.attrs["units"]["ols:M_theta1s"] == "1/s^2"
+    assert traces.attrs["units"]["rbfn:X_u"] == "1/s"
+    rows = derivatives.set_index(["method", "derivative"])
+    assert traces["rbfn:M_q"].mean() == pytest.approx(rows.loc[("rbfn", "M_q"), "value"])
+    assert (traces["ols:M_q"] == rows.loc[("ols", "M_q"), "value"]).all()
+
+
+def test_a_dataframe_gives_the_units_of_a_table(flight):
+    table, _ = flight
+    options = {"inputs": ["u", "theta1s"], "outputs": ["X", "M"], "n_resamples": 10}
+    from_table = estimate(table, **options)
+    frame = table.to_pandas()
+    dimensional = estimate(frame, **options).set_index("derivative")
+    # no aircraft: the loads are not normalized, the values are dimensional, in SI
+    assert dimensional.loc["X_u", "unit"] == "kg/s"
+    assert dimensional.loc["M_theta1s", "unit"] == "kg m^2/s^2"  # N m per rad
+    assert_allclose(dimensional["value"], from_table.set_index("derivative")["dimensional"],
+                    rtol=1e-9)
+    frame.attrs["aircraft"] = json.loads(table.schema.metadata[b"flightlog.aircraft"])
+    normalized = estimate(frame, **options)
+    assert list(normalized["unit"]) == list(from_table["unit"])
+    assert_allclose(normalized["value"], from_table["value"], rtol=1e-9)
+    frame["beta"] = frame["v"] / frame["u"]
+    with pytest.raises(EstimationError, match="column 'beta' has no unit"):
+        estimate(frame, inputs=["beta"], outputs=["Y"])
+    frame.attrs["units"] = {"beta": "rad"}
+    assert estimate(frame, inputs=["beta", "p"], outputs=["Y"], n_resamples=10)[
+        "unit"].iloc[0] == "m/s^2"
 
 
 def test_quiet_input_is_flagged_not_identifiable(flight):
