@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from flightlog.cli import main
-from flightlog.demo import headline
+from flightlog.demo import DemoResult, headline
 from flightlog.estimation import LOWPASS, PRIMARY
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
@@ -187,3 +187,11 @@ def test_demo_runs_the_pipeline(tmp_path, capsys):
     assert figures["nonzero_median"] == pytest.approx(errors.median(), rel=1e-12)
     assert (figures["theil_min"], figures["theil_max"]) == (verification["theil"].min(),
                                                             verification["theil"].max())
+    # the sentence that says them (measured: "median error 0.06 % over the 25 primary
+    # derivatives, 0.19 % over the 54 non-zero ones (90th percentile 3.1 %); ... Theil
+    # 0.006-0.035, R^2 0.995 or more")
+    summary = DemoResult(None, None, derivatives, verification, []).summary()
+    assert (f"median error {100 * primary.median():.2f} % over the 25 primary derivatives, "
+            f"{100 * errors.median():.2f} % over the 54 non-zero ones") in summary, summary
+    assert (f"Theil {verification['theil'].min():.3f}-{verification['theil'].max():.3f}"
+            in summary), summary
