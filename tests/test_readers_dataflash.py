@@ -1,14 +1,17 @@
 """ArduPilot DataFlash logs: the real logs in shared/flight-data/dataflash, their physics, units
 from the file or the map, truncation, and bad maps."""
 
+import warnings
+
 import numpy as np
 import pytest
 from fvsysid import SHARED, require
 from numpy.testing import assert_allclose, assert_array_equal
+from test_readers_ulog import mutated
 
 from flightlog import ChannelMapError, RecordingError, UnitError, ingest_report, read_flight
 from flightlog.channel_map import channel_map_from_dict
-from flightlog.errors import DataLossWarning, FlightLogWarning
+from flightlog.errors import DataLossWarning, FlightLogError, FlightLogWarning
 from flightlog.readers.dataflash import DataFlashLog, read_dataflash
 from flightlog.schema import table_metadata, unit_of
 
@@ -228,3 +231,30 @@ def test_absolute_start_from_the_gps_clock():
     assert start["iso"].startswith("2017-10-29")
     assert start["unix_ns"] / 1e9 == pytest.approx(offset + samples["TimeUS"].min() / 1e6,
                                                    abs=0.02)
+
+
+def test_damaged_logs_give_a_table_or_one_clean_error(tmp_path):
+    rng = np.random.default_rng(14)
+    for source, units in ((PLANE_382, True), (COPTER_462, False)):
+        mapping = channel_map_from_dict({"signals": imu(units=units)}, units_in_file=True)
+        data = require(source).read_bytes()
+        for case in range(20):
+            path = tmp_path / f"{source.stem}_{case}.bin"
+            path.write_bytes(mutated(data, rng))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                try:
+                    read_flight(path, mapping)
+                except FlightLogError as exc:
+                    assert str(path) in str(exc)
+
+
+def test_a_damaged_format_is_named(tmp_path):
+    data = require(PLANE_382).read_bytes()
+    imu_format = b"IMU\0QffffffIIfBBHH\0"  # FMT's Name and Format fields: a float ...
+    assert data.count(imu_format) == 1
+    path = tmp_path / "fmt.bin"
+    path.write_bytes(data.replace(imu_format, b"IMU\0QbfffffIIfBBHH\0"))  # ... now a byte
+    with pytest.raises(RecordingError, match=r"fmt.bin: the format \(FMT\) of message type IMU "
+                                             "is damaged"):
+        read_flight(path, channel_map_from_dict({"signals": imu(units=True)}))

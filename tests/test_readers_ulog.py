@@ -1,6 +1,8 @@
 """PX4 ULog recordings: the real logs in shared/flight-data/ulog, their physics, and bad maps."""
 
 import json
+import struct
+import warnings
 
 import numpy as np
 import pytest
@@ -9,7 +11,7 @@ from numpy.testing import assert_allclose
 
 from flightlog import ChannelMapError, RecordingError, ingest_report, read_flight
 from flightlog.channel_map import channel_map_from_dict
-from flightlog.errors import DataLossWarning, FlightLogWarning
+from flightlog.errors import DataLossWarning, FlightLogError, FlightLogWarning
 from flightlog.readers.attitude import quaternion_to_euler
 from flightlog.schema import table_metadata
 
@@ -138,11 +140,33 @@ def test_not_a_ulog_and_a_cut_header(tmp_path):
         read_flight(cut, mapping)
 
 
+def test_a_corrupt_header_at_the_end_does_not_hang(tmp_path):
+    # a stretch cut out of the log leaves, at byte 7991, a header declaring 25 442 bytes where
+    # 18 250 are left: pyulog alone seeks back before it, reads up to it again, for ever
+    data = require(APPENDED).read_bytes()
+    path = tmp_path / "loops.ulg"
+    path.write_bytes(data[:7966] + data[468_459:])
+    assert struct.unpack_from("<HB", path.read_bytes(), 7991) == (25442, ord("7"))
+    with pytest.raises(RecordingError, match="loops.ulg: damaged beyond what pyulog can"):
+        read_flight(path, channel_map_from_dict({"signals": IMU}))
+
+
 def test_a_truncated_log_keeps_what_was_written(tmp_path):
     cut = tmp_path / "cut.ulg"
     cut.write_bytes(require(FIXED_WING).read_bytes()[:200_000])
-    frame = read_flight(cut, channel_map_from_dict({"signals": IMU})).to_pandas()
-    assert 1.0 < frame["time"].iloc[-1] < 6.0
+    with pytest.warns(DataLossWarning, match="truncated"):
+        table = read_flight(cut, channel_map_from_dict({"signals": IMU}))
+    assert 1.0 < table.column("time")[-1].as_py() < 6.0
+    (loss,) = ingest_report(table).losses
+    assert (loss["what"], loss["byte_to"]) == ("truncated", 200_000)
+    assert 0 < loss["bytes_unread"] < 2000  # a message's worth
+
+
+@pytest.mark.parametrize("path", [FIXED_WING, SITL_QUAD, APPENDED])
+def test_an_intact_log_loses_nothing(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DataLossWarning)
+        assert ingest_report(read(path)).losses == []
 
 
 @pytest.mark.parametrize(("angles", "axis"), [
@@ -178,3 +202,34 @@ def test_heading_is_unwrapped():
     psi = np.radians([170.0, 179.0, -178.0, -170.0])
     q = np.column_stack([np.cos(psi / 2), 0 * psi, 0 * psi, np.sin(psi / 2)])
     assert_allclose(np.degrees(quaternion_to_euler(q)[2]), [170, 179, 182, 190], atol=1e-9)
+
+
+def mutated(data, rng):
+    """``data`` with bytes overwritten, a stretch cut out, or its end cut off."""
+    data = bytearray(data)
+    kind = rng.integers(3)
+    if kind == 0:
+        for where in rng.integers(len(data), size=rng.integers(1, 20)):
+            data[int(where)] = int(rng.integers(256))
+    elif kind == 1:
+        start, stop = np.sort(rng.integers(len(data), size=2))
+        del data[int(start):int(stop)]
+    else:
+        del data[int(rng.integers(len(data))):]
+    return bytes(data)
+
+
+def test_damaged_logs_give_a_table_or_one_clean_error(tmp_path):
+    rng = np.random.default_rng(14)
+    mapping = channel_map_from_dict({"signals": IMU})
+    for source in (FIXED_WING, APPENDED):
+        data = require(source).read_bytes()
+        for case in range(15):
+            path = tmp_path / f"{source.stem}_{case}.ulg"
+            path.write_bytes(mutated(data, rng))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                try:
+                    read_flight(path, mapping)
+                except FlightLogError as exc:
+                    assert str(path) in str(exc)

@@ -205,7 +205,16 @@ class DataFlashLog:
         return offsets[offsets + fmt.len <= self._reader.data_len]
 
     def _columns_in_bulk(self, fmt: Any) -> dict[str, np.ndarray]:
-        dtype = _dtype(fmt)
+        try:
+            dtype = _dtype(fmt)
+        except (KeyError, ValueError) as exc:  # a struct code numpy has not, names repeated
+            raise RecordingError(f"{self.path}: the format (FMT) of message type {fmt.name} is "
+                                 f"damaged ({type(exc).__name__}: {exc})") from exc
+        if len(fmt.columns) != len(fmt.msg_mults) or dtype.itemsize != fmt.len - 3:
+            raise RecordingError(
+                f"{self.path}: the format (FMT) of message type {fmt.name} is damaged: "
+                f"{len(fmt.columns)} columns, {len(fmt.msg_mults)} fields of "
+                f"{dtype.itemsize} bytes in {fmt.format!r}, messages of {fmt.len - 3}")
         offsets = self._offsets(fmt)
         data = np.frombuffer(self._reader.data_map, dtype=np.uint8)
         body = data[offsets[:, None] + 3 + np.arange(dtype.itemsize)]
@@ -340,6 +349,8 @@ def _dtype(fmt: Any) -> np.dtype:
     """The numpy record of a message body, from pymavlink's struct format (``<QffB``)."""
     parts = re.findall(r"(\d*)([a-zA-Z])", fmt.msg_struct.lstrip("<"))
     types = [f"S{count or 1}" if code == "s" else _STRUCT_TO_NUMPY[code] for count, code in parts]
+    if len(types) != len(fmt.columns):
+        raise ValueError(f"{len(fmt.columns)} columns for {len(types)} fields")
     return np.dtype({"names": fmt.columns, "formats": types})
 
 
@@ -400,7 +411,7 @@ def _with_file_unit(path: Path, spec: SignalSpec, file_unit: tuple[str, float] |
     pint_name = _UNIT_NAMES.get(name, name) if name is not None else None
     try:
         known = parse_unit(pint_name) if pint_name is not None else None
-    except UnitError:
+    except Exception:  # noqa: BLE001 - pint raises anything on a unit name garbled by damage
         known = None
     where = f"{path}: {spec.topic}.{spec.field} (signal {spec.name})"
     if spec.unit is None:

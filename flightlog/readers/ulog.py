@@ -38,6 +38,7 @@ from flightlog.readers.raw import (
 
 MAGIC = b"ULog\x01\x12\x35"
 GPS_TOPICS = ("vehicle_gps_position", "sensor_gps")
+READ_BUDGET = 20  # [file sizes] that pyulog may read before it counts as looping
 _UNIX_2000_US = 946_684_800 * 1_000_000
 _US = 1_000_000
 
@@ -55,7 +56,7 @@ def read_ulog(path: str | Path, mapping: ChannelMap) -> RawRecording:
     path = Path(path)
     if not mapping.signals:
         raise ChannelMapError(f"{path}: a ULog recording needs a channel map (--map)")
-    ulog = _parse(path)
+    ulog, cut = _parse(path)
     datasets = {(d.name, d.multi_id): d for d in ulog.data_list}
     time_field = _time_field(mapping)
     groups: dict[tuple[str, int], list[SignalSpec]] = {}
@@ -95,6 +96,13 @@ def read_ulog(path: str | Path, mapping: ChannelMap) -> RawRecording:
             signals.append(RawSignal(spec.name, time, values, unit, spec.source, str(spec.unit)))
 
     losses += _dropouts(ulog, start_us)
+    if cut is not None:
+        asked, got, where = cut
+        size = path.stat().st_size
+        losses.append({"what": "truncated", "byte_from": where, "byte_to": size,
+                       "bytes_unread": size - where, "bytes_total": size,
+                       "detail": f"the file ends inside a message ({got} of {asked} bytes at "
+                                 f"byte {where}): cut short"})
     if ulog.file_corruption:
         losses.append({"what": "damaged data",
                        "detail": "pyulog found corrupt messages and resynchronised after them; "
@@ -113,15 +121,20 @@ def read_ulog(path: str | Path, mapping: ChannelMap) -> RawRecording:
                         inventory, losses, _metadata(ulog, start_us))
 
 
-def _parse(path: Path) -> ULog:
+def _parse(path: Path) -> tuple[ULog, tuple[int, int, int] | None]:
     with path.open("rb") as stream:
         head = stream.read(len(MAGIC))
     if head != MAGIC:
         raise RecordingError(f"{path}: not a ULog file (starts with {head!r})")
     printed = io.StringIO()
     try:
-        with contextlib.redirect_stdout(printed):  # pyulog prints its warnings
-            ulog = ULog(str(path))
+        with contextlib.redirect_stdout(printed), path.open("rb") as raw:  # pyulog prints
+            stream = _Budgeted(raw, READ_BUDGET * path.stat().st_size + 1_000_000)
+            ulog = ULog(stream)
+    except _Runaway as exc:
+        raise RecordingError(f"{path}: damaged beyond what pyulog can resynchronise on (it "
+                             f"read {READ_BUDGET} times the file's size without reaching its "
+                             "end)") from exc
     except Exception as exc:  # noqa: BLE001 - pyulog raises anything on a damaged file
         raise RecordingError(f"{path}: pyulog cannot read it ({type(exc).__name__}: {exc})"
                              ) from exc
@@ -130,7 +143,53 @@ def _parse(path: Path) -> ULog:
             warnings.warn(f"{path}: pyulog: {line.strip()}", FlightLogWarning, stacklevel=3)
     if not ulog.data_list:
         raise RecordingError(f"{path}: the ULog file holds no data messages")
-    return ulog
+    return ulog, stream.cut_short
+
+
+class _Runaway(Exception):
+    """pyulog read far past the file's size: it loops on damaged bytes."""
+
+
+class _Budgeted:
+    """The file as pyulog reads it, with a budget of bytes and calls. In the definitions
+    section pyulog steps one byte past a corrupt message header by seeking back over the size
+    the header declares; where that size runs past the end of the file it seeks back further
+    than it read and loops for ever (pyulog 1.3). The exception is not one of those pyulog
+    catches, so it ends the parse."""
+
+    def __init__(self, stream: Any, budget: int):
+        self._stream = stream
+        self._left = budget
+        self.last_read = (0, 0, 0)  # bytes asked for, bytes read, where
+
+    def _spend(self, amount: int) -> None:
+        self._left -= amount + 1
+        if self._left < 0:
+            raise _Runaway
+
+    def read(self, size: int = -1) -> bytes:
+        where = self._stream.tell()
+        data = self._stream.read(size)
+        self._spend(len(data))
+        self.last_read = (size, len(data), where)
+        return data
+
+    @property
+    def cut_short(self) -> tuple[int, int, int] | None:
+        """(bytes asked for, bytes read, where) when pyulog's last read, the one that ended
+        its parse, found the file ending inside a message."""
+        size, got, where = self.last_read
+        return self.last_read if 0 < got < size else None
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        self._spend(0)
+        return self._stream.seek(offset, whence)
+
+    def tell(self) -> int:
+        return self._stream.tell()
+
+    def close(self) -> None:
+        """pyulog closes the file it is given; the ``with`` around it does."""
 
 
 def _time_field(mapping: ChannelMap) -> str:
