@@ -191,6 +191,26 @@ def test_text_log(tmp_path):
     assert_allclose(frame["p"], [0.1, 0.2, 0.3], rtol=1e-6)
 
 
+def test_text_log_with_units_and_a_heading_through_north(tmp_path):
+    path = tmp_path / "units.log"
+    path.write_text(
+        "FMT, 128, 89, FMT, BBnNZ, Type,Length,Name,Format,Columns\n"
+        "FMT, 129, 31, UNIT, QbZ, TimeUS,Id,Label\n"
+        "FMT, 130, 31, MULT, Qbd, TimeUS,Id,Mult\n"
+        "FMT, 131, 31, FMTU, QBNN, TimeUS,FmtType,UnitIds,MultIds\n"
+        "FMT, 132, 31, ATT, QBff, TimeUS,I,Yaw,Roll\n"
+        "UNIT, 0, 115, s\nUNIT, 0, 104, degheading\nUNIT, 0, 100, deg\n"
+        "UNIT, 0, 35, instance\n"
+        "MULT, 0, 70, 1e-06\nMULT, 0, 48, 1\nMULT, 0, 66, 0.01\nMULT, 0, 45, 0\n"
+        "FMTU, 0, 132, s#hd, F-0B\n"
+        "ATT, 1000000, 0, 358.0, 100\nATT, 1100000, 0, 359.0, 150\n"
+        "ATT, 1200000, 0, 1.0, 200\nATT, 1300000, 0, 3.0, 250\n")
+    mapping = {"psi": {"topic": "ATT", "field": "Yaw"}, "phi": {"topic": "ATT", "field": "Roll"}}
+    frame = read(path, mapping).to_pandas()
+    assert_allclose(np.degrees(frame["psi"]), [358, 359, 361, 363])  # unwrapped
+    assert_allclose(np.degrees(frame["phi"]), [1.0, 1.5, 2.0, 2.5])  # centidegrees (MULT B)
+
+
 @pytest.mark.parametrize(("signal", "message"), [
     ({"topic": "IMU3", "field": "GyrX"}, r"message type 'IMU3' not in log \(it has: .*IMU,"),
     ({"topic": "IMU", "field": "GyroX"}, r"message type IMU: field 'GyroX' \(signal p\) not in "

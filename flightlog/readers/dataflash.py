@@ -7,7 +7,9 @@ with an instance field (``I``, ``C``, ``Instance``; the FMTU ``#`` unit marks it
 whichever the message has; ``[time] source`` names another). Values are what pymavlink reports
 (format multipliers such as ``c``'s 0.01 applied). Units come from the file's FMTU, UNIT and
 MULT messages where it has them: a map's ``unit`` then overrides them and must convert to them;
-files without them (before ArduPilot 3.9 or so) need a unit in the map for every signal.
+files without them (before ArduPilot 3.9 or so) need a unit in the map for every signal. A field
+the file calls ``degheading`` (0 to 360 deg) is unwrapped, so that it does not jump by 360 deg
+where the heading passes north and alignment interpolates between neighbouring headings.
 
 pymavlink indexes the file (every message's offset, the formats, units and multipliers); the
 columns of a binary log are then cut out of the file in bulk with numpy at those offsets,
@@ -54,6 +56,7 @@ from flightlog.units import UREG, compatible, convert, parse_unit
 HEAD = b"\xa3\x95"
 TIME_FIELDS = {"TimeUS": 1, "TimeMS": 1000}  # [us per count]
 INSTANCE_FIELDS = ("I", "Instance")
+HEADING = "degheading"  # ArduPilot's unit of a heading on 0-360 deg: unwrapped here
 # ArduPilot's UNIT names (AP_Logger/LogStructure.h) that pint reads otherwise or not at all
 _UNIT_NAMES = {"degheading": "deg", "deglatitude": "deg", "deglongitude": "deg", "%": "percent",
                "A.s": "A s", "W.s": "W s", "W.h": "W h", "Watt": "W", "Gauss": "gauss",
@@ -114,11 +117,15 @@ def read_dataflash(path: str | Path, mapping: ChannelMap) -> RawRecording:
                 signals.extend(euler_signals(spec, time, q))
                 continue
             raw = _field(path, topic, columns, str(spec.field), spec)
-            physical = _with_file_unit(path, spec, log.unit(topic, str(spec.field)))
+            file_unit = log.unit(topic, str(spec.field))
+            physical = _with_file_unit(path, spec, file_unit)
             try:
                 values, unit = physical.to_si(raw)
             except UnitError as exc:
                 raise UnitError(f"{path}: {exc}") from exc
+            if file_unit is not None and file_unit[0] == HEADING and unit == "rad":
+                finite = np.isfinite(values)  # so that alignment interpolates across north
+                values[finite] = np.unwrap(values[finite])
             signals.append(RawSignal(spec.name, time, values, unit, spec.source,
                                      _unit_label(physical)))
 
@@ -268,6 +275,7 @@ class DataFlashLog:
         if "FMTU" not in self._formats or not self.counts().get("FMTU"):
             return {}
         fmtu = self.columns("FMTU")
+        names, multipliers = self._lookup("UNIT", "Label"), self._lookup("MULT", "Mult")
         by_type = {fmt.type: fmt for fmt in self._reader.formats.values()}
         units: dict[str, list[tuple[str, float]]] = {}
         for kind, unit_ids, mult_ids in zip(fmtu["FmtType"], fmtu["UnitIds"], fmtu["MultIds"],
@@ -277,13 +285,22 @@ class DataFlashLog:
                 continue
             fields = []
             for index, builtin in enumerate(fmt.msg_mults):
-                unit = self._reader.unit_lookup.get(unit_ids[index:index + 1], "?")
-                mult = self._reader.mult_lookup.get(mult_ids[index:index + 1], 1.0)
+                unit = names.get(unit_ids[index:index + 1], "?")
+                # as pymavlink: MULT is a float32 written as a double; 7 digits give it back
+                mult = float(f"{multipliers.get(mult_ids[index:index + 1], 1.0):.7g}")
                 # as pymavlink: a format with a multiplier of its own ('c', 'L') is already
                 # scaled, and MULT does not apply again
                 fields.append((unit, 1.0 if builtin is not None or mult == 0 else mult))
             units[fmt.name] = fields
         return units
+
+    def _lookup(self, topic: str, field: str) -> dict[str, Any]:
+        """UNIT or MULT messages as a table from their one-character ``Id``."""
+        if not self.counts().get(topic):
+            return {}
+        columns = self.columns(topic)
+        return {chr(int(key)): value.item() for key, value in zip(columns["Id"], columns[field],
+                                                                  strict=True)}
 
     def unit(self, topic: str, field: str) -> tuple[str, float] | None:
         """The file's unit of ``topic.field`` as (name, multiplier), or None without FMTU."""
