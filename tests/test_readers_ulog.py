@@ -85,6 +85,19 @@ def test_rates_duration_and_absolute_start_as_the_file_says():
     assert start.startswith("2025-12-10T01:47:3")
 
 
+def test_time_from_another_microsecond_field():
+    signals = {"p": {"topic": "vehicle_angular_velocity", "field": "xyz[0]", "unit": "rad/s"}}
+    mapping = channel_map_from_dict({"time": {"source": "timestamp_sample"}, "signals": signals})
+    sampled = read_flight(require(FIXED_WING), mapping)
+    logged = read(FIXED_WING, signals)
+    assert sampled.num_rows == pytest.approx(logged.num_rows, abs=2)
+    assert not np.array_equal(sampled.column("p").to_numpy(), logged.column("p").to_numpy())
+    with pytest.raises(ChannelMapError, match="topic sensor_combined: time field "
+                                              "'timestamp_sample' not in message"):
+        read_flight(FIXED_WING, channel_map_from_dict({"time": {"source": "timestamp_sample"},
+                                                       "signals": IMU}))
+
+
 def test_parameters_and_logged_messages_in_the_metadata():
     source = table_metadata(read(FIXED_WING))["flightlog.source"]
     assert source["format"] == "ulog"

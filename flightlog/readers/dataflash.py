@@ -63,7 +63,6 @@ _UNIT_NAMES = {"degheading": "deg", "deglatitude": "deg", "deglongitude": "deg",
                "mGauss": "milligauss", "": "1", "-": "1"}
 _STRUCT_TO_NUMPY = {"b": "i1", "B": "u1", "h": "<i2", "H": "<u2", "i": "<i4", "I": "<u4",
                     "q": "<i8", "Q": "<u8", "f": "<f4", "d": "<f8", "e": "<f2"}
-_SLACK = 1.0e-6
 
 
 def read_dataflash(path: str | Path, mapping: ChannelMap) -> RawRecording:
@@ -125,6 +124,7 @@ def read_dataflash(path: str | Path, mapping: ChannelMap) -> RawRecording:
                 raise UnitError(f"{path}: {exc}") from exc
             if file_unit is not None and file_unit[0] == HEADING and unit == "rad":
                 finite = np.isfinite(values)  # so that alignment interpolates across north
+                values = values.copy()  # to_si may hand back the column itself
                 values[finite] = np.unwrap(values[finite])
             signals.append(RawSignal(spec.name, time, values, unit, spec.source,
                                      _unit_label(physical)))
