@@ -195,3 +195,27 @@ def test_demo_runs_the_pipeline(tmp_path, capsys):
             f"{100 * errors.median():.2f} % over the 54 non-zero ones") in summary, summary
     assert (f"Theil {verification['theil'].min():.3f}-{verification['theil'].max():.3f}"
             in summary), summary
+
+
+def test_estimate_writes_the_traces(tmp_path, capsys):
+    flight = FIXTURES / "bo105_80kt_3211.csv"
+    traces_path = tmp_path / "traces.parquet"
+    options = ("--aircraft", "bo105", "--outputs", "L,M", "--inputs", "p,q,theta1c")
+    code, out, err = run(capsys, "estimate", flight, *options, "--method", "both",
+                         "--traces", traces_path, "-o", tmp_path / "d.csv")
+    assert code == 0, err
+    assert f"wrote {traces_path}" in out
+    from flightlog.traces import read_traces
+
+    traces = read_traces(traces_path)
+    derivatives = pd.read_csv(tmp_path / "d.csv")
+    assert list(traces.columns) == ["time"] + [f"{m}:{d}" for m, d in zip(
+        derivatives["method"], derivatives["derivative"], strict=True)]
+    assert traces.attrs["units"]["rbfn:L_p"] == "1/s"
+    rbfn = derivatives[derivatives["method"] == "rbfn"].set_index("derivative")
+    assert traces["rbfn:L_p"].mean() == pytest.approx(rbfn.loc["L_p", "value"], rel=1e-9)
+    assert {"at_trim", "trace_std"} <= set(derivatives.columns)
+    code, _, err = run(capsys, "estimate", flight, *options, "--segments", tmp_path / "d.csv",
+                       "--per-segment", "--traces", tmp_path / "t2.parquet")
+    assert code == 2 and "not with --per-segment" in err
+    assert not (tmp_path / "t2.parquet").exists()

@@ -41,6 +41,8 @@ def test_primary_derivatives_within_two_percent(flight):
     table, truth = flight
     errors = relative_errors(estimate_flight(table).derivatives, truth)
     assert np.median(errors) <= 0.02 and np.percentile(errors, 90) <= 0.05, errors
+    # measured: median 0.041 %, 90th percentile 0.19 %
+    assert np.median(errors) <= 0.0012 and np.percentile(errors, 90) <= 0.006, errors
 
 
 def test_rbfn_and_ols_side_by_side_with_units(flight):
@@ -57,7 +59,8 @@ def test_rbfn_and_ols_side_by_side_with_units(flight):
     inside = [rows.loc[n, "ci_low"] <= truth["derivatives"][n] <= rows.loc[n, "ci_high"]
               for n in ("X_u", "Z_w", "L_p", "M_q", "N_r", "M_theta1s", "L_theta1c")]
     assert sum(inside) >= 6
-    assert np.median(relative_errors(derivatives, truth, "ols")) <= 0.02
+    ols = np.median(relative_errors(derivatives, truth, "ols"))
+    assert ols <= 0.02 and ols <= 0.0012, ols  # measured: 0.037 %
 
 
 def test_segments_pool_and_per_segment(flight):
@@ -89,11 +92,14 @@ def test_on_a_linear_flight_at_trim_is_the_derivative_and_the_traces_are_flat(fl
 
 def test_trim_point_is_the_median_before_each_segment():
     time = np.arange(0.0, 30.0, 0.1)
-    inputs = np.column_stack([np.where(time < 10, 1.0, 5.0), time])
+    level = np.where(time < 10, 1.0, 5.0)
+    level[95] = 100.0  # a spike at 9.5 s, in the window before the first segment
+    inputs = np.column_stack([level, time])
     segments = pd.DataFrame({"t_start": [10.0, 20.0], "analysis_end": [15.0, 25.0]})
     mask = np.ones(time.size, dtype=bool)
-    # 0.9-1 s before 10 s and 20 s: the first column is 1 before 10 s, 5 before 20 s
-    assert_allclose(trim_point(time, inputs, mask, segments), [3.0, 14.45], atol=1e-9)
+    # the 1 s before 10 s and before 20 s, pooled: 9 ones, the spike and 10 fives
+    assert_allclose(trim_point(time, inputs, mask, segments), [5.0, 14.45], atol=1e-9)
+    # without segments: the first second of the chosen samples
     assert_allclose(trim_point(time, inputs, time >= 5.0), [1.0, 5.45], atol=1e-9)
 
 
@@ -186,6 +192,7 @@ def test_with_five_percent_noise_and_turbulence_no_worse_than_least_squares(tmp_
     # measured: median 0.396 against 0.434 (0.91 x), 90th percentile 1.60 against 1.68 (0.95 x)
     assert np.median(rbfn) <= 1.2 * np.median(ols), (np.median(rbfn), np.median(ols))
     assert np.percentile(rbfn, 90) <= 1.5 * np.percentile(ols, 90)
+    assert np.median(rbfn) <= 1.0 * np.median(ols), (np.median(rbfn), np.median(ols))
 
 
 @pytest.mark.slow
@@ -204,6 +211,8 @@ def test_95_percent_intervals_cover_on_simulated_flights(tmp_path, noise):
                     for name, value in truth["derivatives"].items() if name in rows.index]
     # measured, of 960: 1 % noise 0.924 (0.879 without the low-pass); 5 % 0.925 (0.694)
     assert len(covered) == 960 and 0.90 <= np.mean(covered) <= 0.98, np.mean(covered)
+    # within three binomial standard deviations (0.025) of what was measured
+    assert abs(np.mean(covered) - {0.01: 0.924, 0.05: 0.925}[noise]) <= 0.025, np.mean(covered)
 
 
 @pytest.mark.slow
@@ -225,4 +234,6 @@ def test_in_turbulence_air_data_velocities_give_calibrated_derivatives(tmp_path)
     # measured: coverage 0.927 (of 960), primary median error 0.08 %, 90th percentile 0.45 %
     # (the first 8 of these flights with u v w in the earth frame: 0.83 and 42 %)
     assert 0.90 <= np.mean(covered) <= 0.98, np.mean(covered)
+    assert abs(np.mean(covered) - 0.927) <= 0.025, np.mean(covered)
     assert np.median(errors) <= 0.02 and np.percentile(errors, 90) <= 0.05
+    assert np.median(errors) <= 0.0024 and np.percentile(errors, 90) <= 0.0135, errors

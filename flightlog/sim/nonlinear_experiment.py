@@ -1,0 +1,202 @@
+"""The delta method on nonlinear flight: local derivatives against the model's own.
+
+The nonlinear level-1 BO 105 flies a 3211 on each control at 80 kt, held between inputs by
+the adapted pilot, at amplitudes from 1 to 4 deg of cyclic and collective (``LARGE`` is the
+schedule at 4 deg: lateral cyclic half of it, as the roll response is quick, and the tail
+rotor 1.5 times, 6 deg). Each flight goes through a logger's MCAP at 50-200 Hz with 1 %
+noise on every sensor, is ingested, segmented and estimated (3211 segments pooled, both
+methods, the defaults of ``flightlog estimate``), and is scored against the truth the
+simulator wrote (:mod:`flightlog.sim.local`):
+
+- **trace R^2**: the delta-method trace against the true local derivative at the same
+  samples, for the primary derivatives whose true local value moves by more than
+  ``MOVING`` (20 %) over the analysed span (5-95 % range against the value at trim);
+- **error at trim**: ``|estimate / truth - 1|`` against the true derivative at the trim the
+  manoeuvres depart from, for the delta method's ``at_trim`` and least squares' slope (the
+  only number a linear model has);
+- **verification**: the loads of a flight of frequency sweeps predicted from the 3211
+  estimate, by the network itself and by the linear model of least squares (Theil, R^2).
+
+References
+----------
+.. [1] Seed paper, conclusion 1 and Tables 9-11 (``shared/seed/rbfn_rotorcraft_paper.txt``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from estimator import r2_score, theil_inequality
+from flightlog.estimation import PRIMARY, Estimate, estimate_flight
+from flightlog.ingest import read_flight
+from flightlog.segmentation import segment
+from flightlog.sim.flights import KNOT, fly_batch
+from flightlog.sim.inputs import Manoeuvre
+from flightlog.sim.recording import write_recording
+
+SPEED = 80 * KNOT  # [m/s]
+#: The 3211 amplitudes at 4 deg of cyclic and collective. [deg]
+LARGE = {"theta0": 4.0, "theta1s": 4.0, "theta1c": 2.0, "theta0tr": 6.0}
+AMPLITUDES = (1.0, 2.0, 3.0, 4.0)  # [deg] of cyclic and collective
+PULSE_WIDTH = 0.3  # [s] unit time of the 3211s
+RAMP_TIME = 0.1  # [s]
+SPACING = 16.0  # [s] between inputs
+DURATION = 70.0  # [s] of a 3211 flight
+SWEEP_AMPLITUDE = 1.0  # [deg] of cyclic and collective on the verification flight
+SWEEP = {"omega_min": 2.0, "omega_max": 10.0, "sweep_time": 10.0}  # [rad/s], [s]
+SWEEP_SPACING = 15.0  # [s]
+NOISE = 0.01  # [-] of each signal's standard deviation
+MOVING = 0.2  # [-] 5-95 % range of a true local derivative that makes it "moving"
+
+
+def schedule(amplitude: float, shape: str = "3211") -> list[Manoeuvre]:
+    """One input of ``shape`` on each control in turn, scaled to ``amplitude`` [deg] of
+    cyclic and collective (``LARGE`` at 4 deg)."""
+    if shape == "sweep":
+        return [Manoeuvre(control, "sweep", 5.0 + k * SWEEP_SPACING,
+                          np.deg2rad(size * amplitude / 4.0), **SWEEP)
+                for k, (control, size) in enumerate(LARGE.items())]
+    return [Manoeuvre(control, shape, 5.0 + k * SPACING, np.deg2rad(size * amplitude / 4.0),
+                      pulse_width=PULSE_WIDTH, ramp_time=RAMP_TIME)
+            for k, (control, size) in enumerate(LARGE.items())]
+
+
+@dataclass
+class Flight:
+    """A nonlinear flight as recorded and ingested, with its truth."""
+
+    amplitude: float  #: [deg] of cyclic and collective
+    table: object  #: the ingested flight table (pyarrow.Table)
+    truth: dict  #: as written beside the recording, ``local["traces"]`` a DataFrame
+
+
+def fly_flights(folder: str | Path, amplitudes: Sequence[float] = AMPLITUDES,
+                sweep: bool = True, seed: int = 0) -> tuple[list[Flight], Flight | None]:
+    """Fly the 3211 flights (and the sweep flight) in one batch, record, ingest.
+
+    The noise seed of a 3211 flight is ``seed`` plus the index of its amplitude in
+    ``AMPLITUDES``, of the sweep flight ``seed + len(AMPLITUDES)``: a flight is the same
+    whichever others are flown beside it.
+
+    Returns
+    -------
+    (3211 flights in the order of ``amplitudes``, the sweep flight or None)
+    """
+    folder = Path(folder)
+    schedules = [schedule(a) for a in amplitudes]
+    if sweep:
+        schedules.append(schedule(SWEEP_AMPLITUDE, "sweep"))
+    duration = max(DURATION, 5.0 + 3 * SWEEP_SPACING + SWEEP["sweep_time"] + 6.0) if sweep \
+        else DURATION
+    seeds = [seed + AMPLITUDES.index(a) for a in amplitudes] + [seed + len(AMPLITUDES)] * sweep
+    flights = fly_batch(schedules, duration, model="level1", speed=SPEED, noise=NOISE,
+                        seeds=seeds)
+    out = []
+    for k, (frame, truth) in enumerate(flights):
+        amplitude = (list(amplitudes) + [SWEEP_AMPLITUDE])[k]
+        path = folder / f"nonlinear_{k}.mcap"
+        map_path, _ = write_recording(frame, path, truth)
+        out.append(Flight(amplitude, read_flight(path, map_path), truth))
+    return (out[:-1], out[-1]) if sweep else (out, None)
+
+
+def estimate_3211s(flight: Flight, n_resamples: int = 200) -> tuple[Estimate, pd.DataFrame]:
+    """Both methods on the pooled 3211 segments of a flight, as ``flightlog estimate``
+    would run them; also the segments found."""
+    found = segment(flight.table)
+    threes = found[found["kind"].astype(str) == "3211"]
+    return estimate_flight(flight.table, segments=threes, method="both",
+                           n_resamples=n_resamples), found
+
+
+def score(estimate: Estimate, truth: dict) -> pd.DataFrame:
+    """Per primary derivative: how far its true local value moves, the trace R^2, and the
+    errors at trim of both methods (see the module docstring).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``derivative``, ``true_at_trim``, ``moves`` [-], ``moving`` (bool), ``trace_r2``
+        [-], ``rbfn_at_trim_error``, ``ols_error``, ``rbfn_value_error`` [-] (the trace
+        mean against the true mean over the same samples), ``ols_mean_error`` [-].
+    """
+    local = truth["local"]
+    traces = local["traces"]
+    rows = estimate.derivatives.set_index(["method", "derivative"])
+    out = []
+    for name in PRIMARY:
+        true = np.interp(estimate.time, traces["time"], traces[name])
+        at_trim = local["at_trim"][name]
+        moves = float(np.ptp(np.percentile(true, [5, 95])) / abs(at_trim))
+        ols = rows.loc[("ols", name), "value"]
+        out.append({
+            "derivative": name, "true_at_trim": at_trim, "moves": moves,
+            "moving": moves > MOVING,
+            "trace_r2": float(r2_score(true, estimate.traces[name])),
+            "rbfn_at_trim_error": abs(rows.loc[("rbfn", name), "at_trim"] / at_trim - 1),
+            "ols_error": abs(ols / at_trim - 1),
+            "rbfn_value_error": abs(rows.loc[("rbfn", name), "value"] / true.mean() - 1),
+            "ols_mean_error": abs(ols / true.mean() - 1),
+        })
+    return pd.DataFrame(out)
+
+
+def summary(scores: pd.DataFrame) -> dict[str, float]:
+    """The figures of one flight: medians over the moving and over all primary derivatives."""
+    moving = scores[scores["moving"]]
+    return {
+        "moving": int(len(moving)),
+        "trace_r2_moving": float(moving["trace_r2"].median()) if len(moving) else np.nan,
+        "rbfn_at_trim_moving": float(moving["rbfn_at_trim_error"].median())
+        if len(moving) else np.nan,
+        "ols_moving": float(moving["ols_error"].median()) if len(moving) else np.nan,
+        "rbfn_at_trim_all": float(scores["rbfn_at_trim_error"].median()),
+        "ols_all": float(scores["ols_error"].median()),
+    }
+
+
+def verify_on_sweeps(estimate: Estimate, sweep: Flight) -> pd.DataFrame:
+    """Each load of the sweep flight predicted from a 3211 estimate, per method.
+
+    The network predicts ``f(x(t)) - f(x_trim)``, least squares ``J (x(t) - x_trim)``, about
+    the trim of the 1 s before each sweep, on the sweeps' spans (start to 5 s after the
+    end), against the measured perturbation.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``output``, ``method`` (``rbfn`` network, ``ols`` linear model), ``theil``, ``r2``.
+    """
+    frame = sweep.table.to_pandas()
+    time = frame["time"].to_numpy()
+    rows = estimate.derivatives
+    inputs = list(dict.fromkeys(rows["input"]))
+    outputs = list(dict.fromkeys(rows["output"]))
+    ols = rows[rows["method"] == "ols"].pivot(index="output", columns="input",
+                                              values="dimensional").loc[outputs, inputs]
+    network = estimate.model
+    measured, predicted = [], {"rbfn": [], "ols": []}
+    for m in sweep.truth["manoeuvres"]:
+        end = m["start"] + m["sweep_time"] + 5.0
+        inside = (time >= m["start"]) & (time <= end)
+        before = (time >= m["start"] - 1.0) & (time < m["start"])
+        x, y = frame.loc[inside, inputs].to_numpy(), frame.loc[inside, outputs].to_numpy()
+        x_trim = frame.loc[before, inputs].to_numpy().mean(axis=0)
+        y_trim = frame.loc[before, outputs].to_numpy().mean(axis=0)
+        measured.append(y - y_trim)
+        predicted["rbfn"].append(network.predict(x) - network.predict(x_trim[None]))
+        predicted["ols"].append((x - x_trim) @ ols.to_numpy().T)
+    measured = np.concatenate(measured)
+    out = []
+    for method, parts in predicted.items():
+        values = np.concatenate(parts)
+        for k, output in enumerate(outputs):
+            out.append({"output": output, "method": method,
+                        "theil": theil_inequality(measured[:, k], values[:, k]),
+                        "r2": float(r2_score(measured[:, k], values[:, k]))})
+    return pd.DataFrame(out)

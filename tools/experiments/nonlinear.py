@@ -1,0 +1,224 @@
+"""The delta method on nonlinear flight (``flightlog.sim.nonlinear_experiment``).
+
+Flies the nonlinear level-1 BO 105 at 80 kt with a 3211 on each control at 1, 2, 3 and 4 deg
+of cyclic and collective and a flight of frequency sweeps, all through a logger's MCAP with
+1 % noise, and scores both methods against the model's own local derivatives.
+
+    python tools/experiments/nonlinear.py [--seed 0]
+
+Writes ``docs/experiments/nonlinear.md`` with its plots, and prints every figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from flightlog import FlightLogWarning  # noqa: E402
+from flightlog.sim import nonlinear_experiment as experiment  # noqa: E402
+
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "experiments"
+
+
+def markdown(frame: pd.DataFrame, digits: int = 3) -> str:
+    header = "| " + " | ".join(frame.columns) + " |"
+    rule = "| " + " | ".join("---" for _ in frame.columns) + " |"
+    body = ["| " + " | ".join(_cell(v, digits) for v in row) + " |"
+            for row in frame.itertuples(index=False)]
+    return "\n".join([header, rule, *body])
+
+
+def _cell(value, digits: int) -> str:
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else ""
+    if isinstance(value, float | np.floating):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def plot_traces(flight, estimate, scores: pd.DataFrame, path: Path, count: int = 6) -> None:
+    """The most nonlinear primary derivatives: true local value, RBFN trace, OLS slope."""
+    chosen = scores.sort_values("moves", ascending=False).head(count)["derivative"]
+    traces = flight.truth["local"]["traces"]
+    figure, axes = plt.subplots(len(chosen), 1, figsize=(11, 1.9 * len(chosen)), sharex=True)
+    rows = estimate.derivatives.set_index(["method", "derivative"])
+    for axis, name in zip(axes, chosen, strict=True):
+        true = np.interp(estimate.time, traces["time"], traces[name])
+        gaps = np.r_[False, np.diff(estimate.time) > 0.1]
+        axis.plot(estimate.time, np.where(gaps, np.nan, true), color="black", lw=1.0,
+                  label="true local")
+        axis.plot(estimate.time, np.where(gaps, np.nan, estimate.traces[name]),
+                  color="tab:red", lw=1.0, label="rbfn trace")
+        axis.axhline(rows.loc[("ols", name), "value"], color="tab:blue", lw=1.0,
+                     label="ols slope")
+        axis.axhline(flight.truth["local"]["at_trim"][name], color="black", ls=":", lw=1.0,
+                     label="true at trim")
+        unit = rows.loc[("rbfn", name), "unit"]
+        axis.set_ylabel(f"{name}\n[{unit}]", fontsize=8)
+    axes[0].legend(loc="upper right", fontsize=7, ncol=4)
+    axes[-1].set_xlabel("time [s] (the analysed 3211 spans)")
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+
+
+def plot_amplitudes(table: pd.DataFrame, path: Path) -> None:
+    figure, (left, right) = plt.subplots(1, 2, figsize=(10, 3.4))
+    left.plot(table["amplitude_deg"], 100 * table["rbfn_at_trim_all"], "o-", color="tab:red",
+              label="rbfn at_trim")
+    left.plot(table["amplitude_deg"], 100 * table["ols_all"], "s-", color="tab:blue",
+              label="ols")
+    left.set_ylabel("median error at trim, 25 primary [%]")
+    right.plot(table["amplitude_deg"], table["trace_r2_moving"], "o-", color="tab:red")
+    right.axhline(0.8, color="grey", ls=":")
+    right.set_ylabel("median trace R^2, moving derivatives")
+    for axis in (left, right):
+        axis.set_xlabel("3211 amplitude, cyclic and collective [deg]")
+        axis.grid(alpha=0.3)
+    left.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--docs", type=Path, default=DOCS)
+    args = parser.parse_args()
+    warnings.simplefilter("ignore", FlightLogWarning)
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory() as folder:
+        flights, sweep = experiment.fly_flights(folder, seed=args.seed)
+        print(f"flew {len(flights) + 1} flights in {time.perf_counter() - started:.0f} s")
+        results, per_derivative, verification = [], [], []
+        for flight in flights:
+            estimate, _ = experiment.estimate_3211s(flight)
+            scores = experiment.score(estimate, flight.truth)
+            figures = experiment.summary(scores)
+            results.append({"amplitude_deg": flight.amplitude} | figures)
+            per_derivative.append(scores.assign(amplitude_deg=flight.amplitude))
+            check = experiment.verify_on_sweeps(estimate, sweep)
+            verification.append(check.assign(amplitude_deg=flight.amplitude))
+            print(f"{flight.amplitude:g} deg: " + ", ".join(
+                f"{k} {v:.4g}" for k, v in figures.items()))
+            if flight.amplitude == max(experiment.AMPLITUDES):
+                plot_traces(flight, estimate, scores, args.docs / "nonlinear_traces.png")
+            if flight.amplitude == min(experiment.AMPLITUDES):
+                plot_traces(flight, estimate, scores, args.docs / "nonlinear_traces_1deg.png")
+    table = pd.DataFrame(results)
+    table["rbfn / ols, all 25"] = table["rbfn_at_trim_all"] / table["ols_all"]
+    table["rbfn / ols, moving"] = table["rbfn_at_trim_moving"] / table["ols_moving"]
+    plot_amplitudes(table, args.docs / "nonlinear_amplitude.png")
+    details = pd.concat(per_derivative, ignore_index=True)
+    checks = pd.concat(verification, ignore_index=True)
+    checks_wide = checks.pivot_table(index=["amplitude_deg", "output"], columns="method",
+                                     values=["theil", "r2"]).reset_index()
+    checks_wide.columns = [" ".join(c).strip() for c in checks_wide.columns]
+    print(checks_wide.to_string())
+    write_page(args.docs / "nonlinear.md", table, details, checks_wide, args.seed)
+    print(f"wrote {args.docs / 'nonlinear.md'} in {time.perf_counter() - started:.0f} s")
+
+
+def write_page(path: Path, table, details, checks, seed: int) -> None:
+    e = experiment
+    largest = details[details["amplitude_deg"] == max(e.AMPLITUDES)]
+    lines = [
+        "# The delta method on nonlinear flight",
+        "",
+        "Generated by `python tools/experiments/nonlinear.py` "
+        f"(seed {seed}); do not edit by hand.",
+        "",
+        "The nonlinear level-1 BO 105 (`flightlog simulate --model level1`) at "
+        f"{e.SPEED:.1f} m/s (80 kt) flies a 3211 on each control ({e.PULSE_WIDTH:g} s unit "
+        f"time, {e.RAMP_TIME:g} s ramps, {e.SPACING:g} s apart), at 1-4 deg of cyclic and "
+        "collective (lateral cyclic half of that, tail rotor 1.5 times: 2 and 6 deg at the "
+        "largest), held between inputs by the adapted pilot. Each flight is written as a "
+        f"logger's MCAP (50-200 Hz) with {100 * e.NOISE:g} % noise on every sensor, ingested, "
+        "segmented, and estimated on its pooled 3211 segments with both methods and the "
+        "defaults of `flightlog estimate` (2 Hz low-pass). Truth is the model's own load "
+        "Jacobian along the flown trajectory (`flightlog.sim.local`): at every sample, and "
+        "at the trim the manoeuvres depart from (the mean state and controls over the 1 s "
+        "before each manoeuvre, pooled; `at_trim` of the estimate is the network's central "
+        "difference at the median inputs over the same windows).",
+        "",
+        f"A derivative is *moving* when the 5-95 % range of its true local value over the "
+        f"analysed samples exceeds {100 * e.MOVING:g} % of its value at trim. Errors are "
+        "`|estimate / truth - 1|` against the true derivative at trim; medians over the 25 "
+        "primary derivatives (`flightlog.estimation.PRIMARY`) or over the moving ones.",
+        "",
+        "## Figures against amplitude",
+        "",
+        markdown(table.rename(columns={
+            "amplitude_deg": "amplitude [deg]", "moving": "moving (of 25)",
+            "trace_r2_moving": "trace R^2, moving", "rbfn_at_trim_moving":
+            "rbfn at_trim error, moving", "ols_moving": "ols error, moving",
+            "rbfn_at_trim_all": "rbfn at_trim error, all 25", "ols_all": "ols error, all 25"})),
+        "",
+        "![errors against amplitude](nonlinear_amplitude.png)",
+        "",
+        "## Reading",
+        "",
+        "- **At trim the network beats the average slope.** Least squares can only give the "
+        "slope averaged over the span; the network's central difference at the trim state "
+        "is nearer the derivative there at every amplitude (the ratio columns). Even at 1 "
+        "deg with 0.3 s pulses the model is not linear: a dozen primary derivatives move by "
+        "more than 20 % over the span, and least squares is already more than 2 % off.",
+        "- **The traces do not follow the local derivative over a whole span** (median "
+        "R^2 far below 0.8). In the plots the trace tracks the truth where the manoeuvre "
+        "moves the derivative's own input (X_q and M_u during the longitudinal 3211) and "
+        "stays near its mean elsewhere: a derivative by an input that does not move is "
+        "extrapolated by the network, not measured. The truth also jumps with each control "
+        "step (X_u with collective), which a fit on 2 Hz low-passed data cannot resolve. "
+        "Multi-axis excitation (simultaneous, uncorrelated inputs on all controls, such as "
+        "orthogonal multisines) would put data where the cross terms are; per-derivative "
+        "scoring restricted to the samples where its input is excited is the fair measure "
+        "of what one manoeuvre can show.",
+        "- **At 4 deg the flight leaves any trim** (60 deg of bank, speed from 20 to 61 "
+        "m/s) and both methods are about 11 % off at trim: the network cannot "
+        "localize from one pass through such a state.",
+        "",
+        "## The most nonlinear derivatives at 4 deg",
+        "",
+        "![traces at 4 deg](nonlinear_traces.png)",
+        "",
+        "and at 1 deg:",
+        "",
+        "![traces at 1 deg](nonlinear_traces_1deg.png)",
+        "",
+        "## Every primary derivative at 4 deg",
+        "",
+        markdown(largest[["derivative", "true_at_trim", "moves", "moving", "trace_r2",
+                          "rbfn_at_trim_error", "ols_error", "rbfn_value_error",
+                          "ols_mean_error"]]),
+        "",
+        "`rbfn_value_error` is the trace mean (`value`) against the true local derivative "
+        "averaged over the same samples; `ols_mean_error` least squares' slope against that "
+        "same average.",
+        "",
+        "## Verification on a flight of frequency sweeps",
+        "",
+        f"One {e.SWEEP['sweep_time']:g} s sweep per control, "
+        f"{e.SWEEP['omega_min']:g}-{e.SWEEP['omega_max']:g} rad/s, at {e.SWEEP_AMPLITUDE:g} "
+        "deg of cyclic and collective; each 3211 estimate predicts its loads: the RBFN as "
+        "the fitted network, least squares as its linear model, both about the trim of the "
+        "1 s before each sweep (Theil's U: 0 perfect; R^2 of the perturbations).",
+        "",
+        markdown(checks),
+        "",
+    ]
+    path.write_text("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
