@@ -19,14 +19,10 @@ from flightlog.atomic import atomic_output
 from flightlog.channel_map import ChannelMap, load_channel_map
 from flightlog.errors import FlightLogWarning, RecordingError
 from flightlog.loads import ACCELERATIONS, DERIVATIVE_WINDOW, compute_loads
+from flightlog.readers import DATAFLASH_HEAD, ULOG_MAGIC
 from flightlog.readers.csv_reader import read_csv
-from flightlog.readers.dataflash import HEAD as DATAFLASH_HEAD
-from flightlog.readers.dataflash import read_dataflash
-from flightlog.readers.matlab import read_matlab
 from flightlog.readers.mcap_reader import MAGIC, read_mcap
 from flightlog.readers.raw import RawRecording
-from flightlog.readers.ulog import MAGIC as ULOG_MAGIC
-from flightlog.readers.ulog import read_ulog
 from flightlog.report import IngestReport
 from flightlog.timebase import GAP_FACTOR, align
 
@@ -124,11 +120,18 @@ def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | Non
         head = stream.read(len(MAGIC))
     if suffix == ".mcap" or head == MAGIC:
         return read_mcap(path, mapping, progress, fast=fast)
+    # the readers below bring in pyulog, pymavlink and h5py: imported when a file needs them
     if suffix == ".ulg" or head.startswith(ULOG_MAGIC):
+        from flightlog.readers.ulog import read_ulog
+
         return read_ulog(path, mapping)
     if suffix in DATAFLASH or head.startswith(DATAFLASH_HEAD):
+        from flightlog.readers.dataflash import read_dataflash
+
         return read_dataflash(path, mapping)
     if suffix == ".mat":
+        from flightlog.readers.matlab import read_matlab
+
         return read_matlab(path, mapping)
     if suffix in (".csv", ".txt", ""):
         return read_csv(path, mapping)

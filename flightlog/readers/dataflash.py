@@ -43,6 +43,7 @@ from flightlog.errors import (
     RecordingError,
     UnitError,
 )
+from flightlog.readers import DATAFLASH_HEAD
 from flightlog.readers.attitude import euler_signals
 from flightlog.readers.raw import (
     RawRecording,
@@ -53,7 +54,6 @@ from flightlog.readers.raw import (
 )
 from flightlog.units import UREG, compatible, convert, parse_unit
 
-HEAD = b"\xa3\x95"
 TIME_FIELDS = {"TimeUS": 1, "TimeMS": 1000}  # [us per count]
 INSTANCE_FIELDS = ("I", "Instance")
 HEADING = "degheading"  # ArduPilot's unit of a heading on 0-360 deg: unwrapped here
@@ -149,7 +149,7 @@ class DataFlashLog:
         self.text = path.suffix.lower() == ".log" and _is_text(path)
         if not self.text:
             with path.open("rb") as stream:
-                if stream.read(2) != HEAD:
+                if stream.read(2) != DATAFLASH_HEAD:
                     raise RecordingError(f"{path}: not a DataFlash log (no message header "
                                          "0xA3 0x95 at its start)")
         printed = io.StringIO()

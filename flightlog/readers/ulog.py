@@ -27,6 +27,7 @@ from pyulog import ULog
 
 from flightlog.channel_map import ChannelMap, SignalSpec
 from flightlog.errors import ChannelMapError, DataLossWarning, FlightLogWarning, RecordingError
+from flightlog.readers import ULOG_MAGIC
 from flightlog.readers.attitude import euler_signals
 from flightlog.readers.raw import (
     RawRecording,
@@ -36,7 +37,6 @@ from flightlog.readers.raw import (
     isolated_times,
 )
 
-MAGIC = b"ULog\x01\x12\x35"
 GPS_TOPICS = ("vehicle_gps_position", "sensor_gps")
 READ_BUDGET = 20  # [file sizes] that pyulog may read before it counts as looping
 _UNIX_2000_US = 946_684_800 * 1_000_000
@@ -123,8 +123,8 @@ def read_ulog(path: str | Path, mapping: ChannelMap) -> RawRecording:
 
 def _parse(path: Path) -> tuple[ULog, tuple[int, int, int] | None]:
     with path.open("rb") as stream:
-        head = stream.read(len(MAGIC))
-    if head != MAGIC:
+        head = stream.read(len(ULOG_MAGIC))
+    if head != ULOG_MAGIC:
         raise RecordingError(f"{path}: not a ULog file (starts with {head!r})")
     printed = io.StringIO()
     try:
