@@ -43,16 +43,21 @@ def load_jacobian(point: TrimPoint, config: Bo105Config) -> np.ndarray:
 
     Units [N/(m/s)], [N/(rad/s)], [N/rad] and the same with [N m] for the moment rows.
     """
+    return load_jacobians(point.state[None], point.controls[None], config, point.rho)[0]
+
+
+def load_jacobians(states: np.ndarray, controls: np.ndarray, config: Bo105Config,
+                   rho: float) -> np.ndarray:
+    """:func:`load_jacobian` at any states (n, 9) and controls (n, 4), (n, 6, 10)."""
     steps = np.array([STEPS[name] for name in MOTION_NAMES] + [CONTROL_STEP] * 4)
-    delta = np.diag(steps)
-    plus = np.concatenate([point.state[:6], point.controls]) + delta
-    minus = np.concatenate([point.state[:6], point.controls]) - delta
-    both = np.concatenate([plus, minus])
-    states = np.tile(point.state, (20, 1))
-    states[:, :6] = both[:, :6]
-    loads = aero_loads(states, both[:, 6:], config, point.rho)
-    values = np.concatenate([loads.force, loads.moment], axis=-1)
-    return ((values[:10] - values[10:]) / (2.0 * steps[:, None])).T
+    where = [STATE_NAMES.index(name) for name in MOTION_NAMES] + [9, 10, 11, 12]
+    delta = np.zeros((10, 13))
+    delta[np.arange(10), where] = steps
+    variables = np.concatenate([states, controls], axis=-1)[:, None]
+    both = np.concatenate([variables + delta, variables - delta], axis=1)  # (n, 20, 13)
+    loads = aero_loads(both[..., :9], both[..., 9:], config, rho)
+    values = np.concatenate([loads.force, loads.moment], axis=-1)  # (n, 20, 6)
+    return ((values[:, :10] - values[:, 10:]) / (2.0 * steps[None, :, None])).transpose(0, 2, 1)
 
 
 def normalise(jacobian: np.ndarray, config: Bo105Config, moments: str = "primed") -> np.ndarray:
@@ -140,15 +145,29 @@ def system_matrices(
     """
     config = config or load_bo105()
     order = ("u", "w", "q", "theta", "v", "p", "phi", "r")
+    a, b = linear_system(lambda x, u: state_derivative(x, u, config, point.rho), point.state,
+                         point.controls, order)
+    return (pd.DataFrame(a, index=list(order), columns=list(order)),
+            pd.DataFrame(b, index=list(order), columns=list(CONTROL_NAMES)))
+
+
+def linear_system(state_derivative, state: np.ndarray, controls: np.ndarray,
+                  order: Sequence[str] = STATE_NAMES[:8]) -> tuple[np.ndarray, np.ndarray]:
+    """A and B of any model ``state_derivative(states (..., 9), controls (..., 4))`` by
+    central differences (steps of the seed paper's Table 3), states in ``order``.
+
+    Returns
+    -------
+    A : numpy.ndarray (len(order), len(order))
+    B : numpy.ndarray (len(order), 4)
+    """
     index = [STATE_NAMES.index(name) for name in order]
     steps = np.array([STEPS.get(name, 1e-4) for name in order] + [CONTROL_STEP] * 4)
-    base = np.concatenate([point.state, point.controls])
+    base = np.concatenate([state, controls])
     columns = index + [9, 10, 11, 12]
-    delta = np.zeros((12, 13))
-    delta[np.arange(12), columns] = steps
+    delta = np.zeros((len(columns), 13))
+    delta[np.arange(len(columns)), columns] = steps
     both = np.concatenate([base + delta, base - delta])
-    xdot = state_derivative(both[:, :9], both[:, 9:], config, point.rho)[:, index]
-    jac = ((xdot[:12] - xdot[12:]) / (2.0 * steps[:, None])).T
-    a = pd.DataFrame(jac[:, :8], index=list(order), columns=list(order))
-    b = pd.DataFrame(jac[:, 8:], index=list(order), columns=list(CONTROL_NAMES))
-    return a, b
+    xdot = state_derivative(both[:, :9], both[:, 9:])[:, index]
+    jacobian = ((xdot[:len(columns)] - xdot[len(columns):]) / (2.0 * steps[:, None])).T
+    return jacobian[:, :len(order)], jacobian[:, len(order):]

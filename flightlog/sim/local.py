@@ -23,8 +23,7 @@ import pandas as pd
 from flightlog.schema import CANONICAL
 from flightlog.sim.config import RHO_SEA_LEVEL, Bo105Config, load_bo105
 from flightlog.sim.inputs import Manoeuvre
-from flightlog.sim.linearize import CONTROL_STEP, MOTION_NAMES, STEPS, derivative_names, normalise
-from flightlog.sim.model import aero_loads
+from flightlog.sim.linearize import derivative_names, load_jacobians, normalise
 from flightlog.sim.rigid_body import CONTROL_NAMES, STATE_NAMES
 from flightlog.units import derivative_unit
 
@@ -84,15 +83,8 @@ def _unit(name: str) -> str:
 
 def _jacobians(variables: np.ndarray, config: Bo105Config, rho: float) -> np.ndarray:
     """Normalized load Jacobians (n, 60) at states and controls ``variables`` (n, 13)."""
-    steps = np.array([STEPS[name] for name in MOTION_NAMES] + [CONTROL_STEP] * 4)
-    where = [STATE_NAMES.index(name) for name in MOTION_NAMES] + [9, 10, 11, 12]
-    delta = np.zeros((10, 13))
-    delta[np.arange(10), where] = steps
-    both = np.concatenate([variables[:, None] + delta, variables[:, None] - delta], axis=1)
-    loads = aero_loads(both[..., :9], both[..., 9:], config, rho)
-    values = np.concatenate([loads.force, loads.moment], axis=-1)  # (n, 20, 6)
-    jacobian = (values[:, :10] - values[:, 10:]) / (2.0 * steps[None, :, None])  # (n, 10, 6)
-    rows = normalise(jacobian.transpose(2, 0, 1).reshape(6, -1), config, "axis")
+    jacobian = load_jacobians(variables[:, :9], variables[:, 9:], config, rho)  # (n, 6, 10)
+    rows = normalise(jacobian.transpose(1, 0, 2).reshape(6, -1), config, "axis")
     return rows.reshape(6, len(variables), 10).transpose(1, 0, 2).reshape(len(variables), 60)
 
 

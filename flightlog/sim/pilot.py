@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flightlog.sim.config import Bo105Config
+from flightlog.sim.linearize import linear_system
 
 #: Loop bandwidths a pilot may fly with, lowest first. [rad/s]
 BANDWIDTHS = (0.8, 1.2, 1.6, 2.4, 3.2, 4.0)
@@ -111,7 +112,7 @@ def adapted_pilot(state_derivative: Callable[[np.ndarray, np.ndarray], np.ndarra
     [2] D. T. McRuer and H. R. Jex, A review of quasi-linear pilot models, *IEEE Trans.
         Human Factors in Electronics* HFE-8 (1967) 231-249.
     """
-    a, b = _linear_system(state_derivative, trim_state, trim_controls)
+    a, b = linear_system(state_derivative, trim_state, trim_controls)
 
     def growth(pilot: Pilot, open_loop: int | None = None) -> float:
         gains = pilot.gains(jacobian, config)[:, :8]
@@ -123,16 +124,3 @@ def adapted_pilot(state_derivative: Callable[[np.ndarray, np.ndarray], np.ndarra
                  Pilot(bandwidth=BANDWIDTHS[-1]))
     free = np.array([growth(pilot, control) < TOLERATED_DIVERGENCE for control in range(4)])
     return pilot, free
-
-
-def _linear_system(state_derivative, trim_state, trim_controls, step: float = 1e-5):
-    """A (8, 8) and B (8, 4) by central differences, states u v w p q r phi theta (the
-    heading is neutral and left out)."""
-    base = np.concatenate([trim_state, trim_controls])
-    columns = [*range(8), 9, 10, 11, 12]
-    delta = np.zeros((12, 13))
-    delta[np.arange(12), columns] = step
-    both = np.concatenate([base + delta, base - delta])
-    xdot = state_derivative(both[:, :9], both[:, 9:])[:, :8]
-    jacobian = ((xdot[:12] - xdot[12:]) / (2.0 * step)).T
-    return jacobian[:, :8], jacobian[:, 8:]
