@@ -26,7 +26,13 @@ import numpy as np
 from pyulog import ULog
 
 from flightlog.channel_map import ChannelMap, SignalSpec
-from flightlog.errors import ChannelMapError, DataLossWarning, FlightLogWarning, RecordingError
+from flightlog.errors import (
+    ChannelMapError,
+    DataLossWarning,
+    FlightLogWarning,
+    RecordingError,
+    UnitError,
+)
 from flightlog.readers import ULOG_MAGIC
 from flightlog.readers.attitude import euler_signals
 from flightlog.readers.raw import (
@@ -92,7 +98,10 @@ def read_ulog(path: str | Path, mapping: ChannelMap) -> RawRecording:
                 signals.extend(euler_signals(spec, time, q))
                 continue
             raw = _column(path, key, data, str(spec.field), spec)[kept[key]]
-            values, unit = spec.to_si(raw)
+            try:
+                values, unit = spec.to_si(raw)
+            except UnitError as exc:
+                raise UnitError(f"{path}: {exc}") from exc
             signals.append(RawSignal(spec.name, time, values, unit, spec.source, str(spec.unit)))
 
     losses += _dropouts(ulog, start_us)
