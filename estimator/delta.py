@@ -125,13 +125,19 @@ def _rbfn_traces(model: RBFN, X: np.ndarray, deltas: np.ndarray):
     for start in range(0, len(X), CHUNK_ROWS):
         rows = slice(start, start + CHUNK_ROWS)
         z = (X[rows] - model.mean_) / model.scale_
-        units = gaussian_units(euclidean_distances(z, model.centers_, squared=True),
-                               model.widths_)
+        sq = euclidean_distances(z, model.centers_, squared=True)
+        units = gaussian_units(sq, model.widths_)
         for j in range(d):
             h = steps[j]
-            offset = z[:, j, None] - model.centers_[:, j]
-            d_units = (-units * np.exp(-h * h / sigma2) * np.sinh(2 * h * offset / sigma2)
-                       / deltas[j])
+            x = 2 * h * (z[:, j, None] - model.centers_[:, j]) / sigma2
+            with np.errstate(over="ignore", invalid="ignore"):
+                d_units = -units * np.exp(-h * h / sigma2) * np.sinh(x) / deltas[j]
+            far = ~np.isfinite(d_units)
+            if far.any():
+                # a narrow unit far off centre: sinh overflows where the unit underflows;
+                # the product is exp(-(sq + h^2) / sigma^2 + |x|) / 2 in full
+                exponent = (-(sq + h * h) / sigma2 + np.abs(x) - np.log(2.0))[far]
+                d_units[far] = -np.sign(x[far]) * np.exp(exponent) / deltas[j]
             traces[rows, :, j] = d_units @ weights[n_tail:] + mean_design[j, :n_tail] @ \
                 weights[:n_tail]
             mean_design[j, n_tail:] += d_units.sum(axis=0)

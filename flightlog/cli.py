@@ -417,7 +417,12 @@ def simulate_command(output: Path, speed: float, inputs: tuple[str, ...], model:
     """Fly simulated BO 105 flight-test inputs and write them as a recording."""
     from flightlog.sim.flights import AMPLITUDE, fly
     from flightlog.sim.inputs import Manoeuvre
-    from flightlog.sim.recording import write_csv_recording, write_recording, write_truth
+    from flightlog.sim.recording import (
+        LOCAL_SUFFIX,
+        write_csv_recording,
+        write_recording,
+        write_truth,
+    )
 
     if output.suffix.lower() not in (".mcap", ".csv"):
         raise click.BadParameter(f"{output}: write .mcap or .csv", param_hint="-o")
@@ -436,6 +441,8 @@ def simulate_command(output: Path, speed: float, inputs: tuple[str, ...], model:
         written = write_recording(frame, output, truth)
     else:
         written = (write_csv_recording(frame.iloc[::2], output), write_truth(truth, output))
+    if "local" in truth:
+        written = (*written, output.with_name(output.stem + LOCAL_SUFFIX))
     stdout.print(f"wrote {output} ({frame['time'].iloc[-1]:.1f} s, {len(manoeuvres)} inputs, "
                  f"model {model}) and {', '.join(str(p) for p in written)}")
 

@@ -1,5 +1,7 @@
 """Delta method (seed paper Eq. 3, steps 1-7): analytic and simulated cases with known slopes."""
 
+import warnings
+
 import numpy as np
 import pytest
 from estimator_data import INPUTS, OUTPUTS, eq6_noise, mildly_nonlinear, simulate_bo105
@@ -147,3 +149,16 @@ def test_mismatched_lengths():
     X, y, _ = mildly_nonlinear()
     with pytest.raises(ValueError, match="samples but the targets have"):
         delta_derivatives(X, y[:-1])
+
+
+def test_narrow_units_far_off_centre_give_finite_traces_without_warnings():
+    X, y, _ = mildly_nonlinear()
+    model = RBFN(n_units=8, random_state=0).fit(X, y)
+    model.widths_ = model.widths_.copy()
+    model.widths_[0] = 1e-3  # sinh(2 h (z - c) / sigma^2) overflows for every sample
+    deltas = resolve_deltas(X, ("p", "r", "theta1c"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fast, _ = _rbfn_traces(model, X, deltas)
+    assert np.isfinite(fast).all()
+    assert_allclose(fast, _predict_traces(model, X, deltas), rtol=1e-6, atol=1e-8)
