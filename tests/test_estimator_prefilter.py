@@ -90,23 +90,39 @@ def test_flight_table_gaps_are_filtered_apart_and_cutoff_checked():
         estimate_flight(frame, inputs=["p", "r"], outputs=["L"], lowpass=60.0)
 
 
+@pytest.fixture(scope="module")
+def calm_flight():
+    """The noise-free flight of the coverage test in ``tests/test_estimation.py``: a 3211 on
+    each control at 80 kt, no turbulence, so its 16 seeds differ only in the sensor noise."""
+    from flightlog.sim.flights import fly, input_sequence
+
+    return fly(input_sequence("3211", spacing=16.0), 70.0, seed=200)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(("noise", "measured"), [(0.01, 0.879), (0.05, 0.694)])
-def test_without_the_lowpass_noise_on_the_inputs_makes_the_intervals_miss(tmp_path, noise,
-                                                                        measured):
-    """The 16 flights of the coverage test in ``tests/test_estimation.py`` (a 3211 on each
-    control, noise on every sensor, through MCAP), estimated with ``lowpass=None``: the noise
-    on the inputs attenuates the slopes and the 95 % intervals miss, more so the more noise.
-    Low-passed, the same flights give 0.924 and 0.925 (that test)."""
+def test_without_the_lowpass_noise_on_the_inputs_makes_the_intervals_miss(tmp_path, calm_flight,
+                                                                        noise, measured):
+    """The 16 flights of the coverage test in ``tests/test_estimation.py`` (noise on every
+    sensor, through MCAP), estimated with ``lowpass=None``: the noise on the inputs attenuates
+    the slopes and the 95 % intervals miss, more so the more noise. Low-passed, the same
+    flights give 0.924 and 0.925 (that test)."""
     from flightlog import read_flight
-    from flightlog.sim.flights import fly, input_sequence
+    from flightlog.sim.flights import MEASURED, fly, input_sequence
+    from flightlog.sim.noise import add_measurement_noise
     from flightlog.sim.recording import write_recording
 
+    calm, truth = calm_flight
     covered = []
     for seed in range(16):
-        frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, noise=noise,
-                           seed=200 + seed)
-        map_path, _ = write_recording(frame, tmp_path / "f.mcap", truth)
+        # the noise fly() would add with this seed, on the flight it would fly: one
+        # integration for all 32 flights instead of 32 (checked against fly() once)
+        frame = add_measurement_noise(calm, MEASURED, noise, random_state=200 + seed)
+        if seed == 0:
+            flown, _ = fly(input_sequence("3211", spacing=16.0), 70.0, noise=noise, seed=200)
+            pd.testing.assert_frame_equal(frame, flown)
+        map_path, _ = write_recording(frame, tmp_path / "f.mcap", truth | {"noise": noise,
+                                                                         "seed": 200 + seed})
         rows = estimate_flight(read_flight(tmp_path / "f.mcap", map_path), seed=seed,
                                lowpass=None).derivatives.set_index("derivative")
         covered += [rows.loc[name, "ci_low"] <= value <= rows.loc[name, "ci_high"]
