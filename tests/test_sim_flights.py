@@ -10,9 +10,9 @@ from flightlog.sim.config import load_bo105
 from flightlog.sim.flights import axis_form, fly, input_sequence
 from flightlog.sim.inputs import Manoeuvre
 from flightlog.sim.linear import dimensional_jacobian
-from flightlog.sim.linearize import derivative_names, load_jacobian
+from flightlog.sim.linearize import derivative_names, linear_system, load_jacobian
 from flightlog.sim.model import state_derivative
-from flightlog.sim.pilot import Pilot, adapted_pilot
+from flightlog.sim.pilot import TOLERATED_DIVERGENCE, Pilot, adapted_pilot
 from flightlog.sim.trim import trim
 
 
@@ -98,20 +98,45 @@ def test_the_adapted_pilot_is_the_holding_pilot_where_the_aircraft_allows():
     assert pilot.bandwidth == 2.4 and list(free) == [True, False, True, True]
 
 
+def test_the_adapted_pilot_holds_the_nonlinear_model_at_every_speed():
+    """Linearized at each trim 0-70 m/s: stable with the pilot's loops closed, and with the
+    loop of each control he lets go of during its inputs open, slow enough to let run."""
+    config = load_bo105()
+    for speed in np.arange(0.0, 71.0, 5.0):
+        point = trim(float(speed), config)
+
+        def aircraft(x, u):
+            return state_derivative(x, u, config)
+
+        pilot, free = adapted_pilot(aircraft, point.state, point.controls,
+                                    load_jacobian(point, config), config)
+        a, b = linear_system(aircraft, point.state, point.controls)
+        gains = pilot.gains(load_jacobian(point, config), config)[:, :8]
+        assert np.linalg.eigvals(a + b @ gains).real.max() < 0, speed
+        for control in np.flatnonzero(free):
+            let_go = gains.copy()
+            let_go[control] = 0.0
+            assert np.linalg.eigvals(a + b @ let_go).real.max() < TOLERATED_DIVERGENCE
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("speed", [0.0, 35.0, 70.0])
+@pytest.mark.parametrize("speed", [0.0, 70.0])
 def test_the_nonlinear_model_is_flyable_with_large_inputs_over_the_speed_range(speed):
-    """A 3211 of 4 deg on collective and longitudinal cyclic, 2 deg lateral cyclic and 6 deg
-    tail rotor, 10 s apart: the pilot brings the nonlinear aircraft back to trim."""
+    """A 3211 and then a doublet of 4 deg on collective and longitudinal cyclic, 2 deg
+    lateral cyclic and 6 deg tail rotor, 6 s apart: the pilot brings the nonlinear aircraft
+    back to trim after them, in hover and at the top speed."""
     sizes = {"theta0": 4.0, "theta1s": 4.0, "theta1c": 2.0, "theta0tr": 6.0}
-    schedule = [Manoeuvre(control, "3211", 2.0 + 10.0 * k, np.deg2rad(size), pulse_width=0.3,
-                          ramp_time=0.1) for k, (control, size) in enumerate(sizes.items())]
-    frame, truth = fly(schedule, 50.0, model="level1", speed=speed, output_rate=20.0)
+    schedule = [Manoeuvre(control, shape, 2.0 + 6.0 * k, np.deg2rad(sizes[control]),
+                          pulse_width=0.3, ramp_time=0.1)
+                for k, (shape, control) in enumerate(
+                    (shape, control) for shape in ("3211", "doublet") for control in sizes)]
+    frame, truth = fly(schedule, 56.0, model="level1", speed=speed, output_rate=20.0)
     attitude = np.rad2deg(frame[["phi", "theta"]].abs().max())
     rates = np.rad2deg(frame[["p", "q", "r"]].abs().max())
-    settled = frame[frame["time"] > 45.0]
+    settled = frame[frame["time"] > 52.0]
     trim_theta = truth["theta_rad"]
-    # measured: attitudes up to 38-63 deg, rates up to 53-85 deg/s, back within 2 deg
+    # measured: pitch attitude up to 38 deg in hover, bank 25 deg at 70 m/s, yaw rate 60 and
+    # 93 deg/s; 4 s after the last input the pitch attitude is within 2.0 and 1.1 deg of trim
     assert attitude.max() < 75.0 and rates.max() < 120.0, (attitude, rates)
     assert np.rad2deg(np.abs(settled["theta"] - trim_theta).max()) < 5.0
     assert np.rad2deg(settled[["p", "q", "r"]].abs().max().max()) < 5.0
