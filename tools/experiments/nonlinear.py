@@ -106,12 +106,17 @@ def main() -> None:
             estimate, _ = experiment.estimate_3211s(flight)
             scores = experiment.score(estimate, flight.truth)
             figures = experiment.summary(scores)
-            results.append({"amplitude_deg": flight.amplitude} | figures)
+            flown = flight.table.to_pandas()
+            envelope = {"largest bank [deg]": float(np.rad2deg(flown["phi"].abs().max())),
+                        "largest pitch rate [deg/s]": float(np.rad2deg(flown["q"].abs().max())),
+                        "speed u [m/s]": f"{flown['u'].min():.0f}-{flown['u'].max():.0f}"}
+            results.append({"amplitude_deg": flight.amplitude} | envelope | figures)
             per_derivative.append(scores.assign(amplitude_deg=flight.amplitude))
             check = experiment.verify_on_sweeps(estimate, sweep)
             verification.append(check.assign(amplitude_deg=flight.amplitude))
             print(f"{flight.amplitude:g} deg: " + ", ".join(
-                f"{k} {v:.4g}" for k, v in figures.items()))
+                f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                for k, v in (envelope | figures).items()))
             if flight.amplitude == max(experiment.AMPLITUDES):
                 plot_traces(flight, estimate, scores, args.docs / "nonlinear_traces.png")
             if flight.amplitude == min(experiment.AMPLITUDES):
@@ -133,6 +138,7 @@ def main() -> None:
 def write_page(path: Path, table, details, checks, seed: int) -> None:
     e = experiment
     largest = details[details["amplitude_deg"] == max(e.AMPLITUDES)]
+    top = table[table["amplitude_deg"] == max(e.AMPLITUDES)].iloc[0]
     lines = [
         "# The delta method on nonlinear flight",
         "",
@@ -184,9 +190,10 @@ def write_page(path: Path, table, details, checks, seed: int) -> None:
         "orthogonal multisines) would put data where the cross terms are; per-derivative "
         "scoring restricted to the samples where its input is excited is the fair measure "
         "of what one manoeuvre can show.",
-        "- **At 4 deg the flight leaves any trim** (60 deg of bank, speed from 20 to 61 "
-        "m/s) and both methods are about 11 % off at trim: the network cannot "
-        "localize from one pass through such a state.",
+        f"- **At 4 deg the flight leaves any trim** ({top['largest bank [deg]']:.0f} deg "
+        f"of bank, u {top['speed u [m/s]']} m/s) and both methods are "
+        f"{100 * top['rbfn_at_trim_all']:.0f} and {100 * top['ols_all']:.0f} % off at trim: "
+        "the network cannot localize from one pass through such states.",
         "",
         "## The most nonlinear derivatives at 4 deg",
         "",
