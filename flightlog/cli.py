@@ -483,6 +483,7 @@ def demo(output_dir: Path) -> None:
                        f"{LOWPASS:g} Hz (forces per unit mass, moments per axis inertia; SI); "
                        f"rbfn error median {errors.median():.2f} %, 90th percentile "
                        f"{errors.quantile(0.9):.1f} % over {len(errors)} non-zero truths")
+    stdout.print(result.summary())
 
 
 def _terminate(signum, frame) -> None:

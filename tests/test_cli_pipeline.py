@@ -167,6 +167,7 @@ def test_demo_runs_the_pipeline(tmp_path, capsys):
     assert rbfn.loc["M_q", "value"] == pytest.approx(rbfn.loc["M_q", "truth"], rel=0.02)
     assert (verification["r2"] > 0.95).all()
     assert "open the review with: rerun" in out
+    assert "median error 0.06 % over the 25 primary derivatives" in " ".join(out.split())
 
     # the README's figures for the demo, near what was measured: median error 0.058 % over
     # the 25 primary derivatives, 0.187 % over the 54 non-zero ones (90th percentile 3.13 %),

@@ -193,6 +193,8 @@ def test_with_five_percent_noise_and_turbulence_no_worse_than_least_squares(tmp_
     assert np.median(rbfn) <= 1.2 * np.median(ols), (np.median(rbfn), np.median(ols))
     assert np.percentile(rbfn, 90) <= 1.5 * np.percentile(ols, 90)
     assert np.median(rbfn) <= 1.0 * np.median(ols), (np.median(rbfn), np.median(ols))
+    assert np.percentile(rbfn, 90) <= 1.1 * np.percentile(ols, 90)
+    assert 0.3 <= np.median(ols) <= 0.55, np.median(ols)  # "about 40 %"
 
 
 @pytest.mark.slow
