@@ -110,7 +110,7 @@ def test_nonlinear_derivatives_are_named_and_least_squares_is_an_average_slope(f
 
 def test_the_network_predicts_the_sweeps_better_than_the_linear_model(flights):
     check = flights[4.0].sweeps.pivot(index="output", columns="method", values=["theil", "r2"])
-    # measured at 4 deg: Theil 0.024-0.16 against 0.031-0.23, R^2 0.90-0.998 against
+    # measured at 4 deg: Theil 0.024-0.16 against 0.032-0.23, R^2 0.90-0.998 against
     # 0.77-0.996 (M worst for both)
     assert (check["theil"]["rbfn"] < check["theil"]["ols"]).all(), check
     assert check["r2"]["rbfn"].min() >= 0.88, check
