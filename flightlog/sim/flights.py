@@ -172,19 +172,19 @@ def fly_batch(schedules: Sequence[Sequence[Manoeuvre]], duration: float, *,
                                               config=config)
         trim_state, jacobian, aircraft = linear.trim_state, linear.jacobian, \
             linear.state_derivative
-    flown = [_pilot(pilot, manoeuvres, aircraft, trim_state, controls, jacobian, config)
-             for manoeuvres in schedules]
+    holding, free = _pilot(pilot, aircraft, trim_state, controls, jacobian, config)
+    hands_off = [None if holding is None else flying(manoeuvres, free=free)
+                 for manoeuvres in schedules]
     if model == "level1":
         frames = simulate_batch(speed, inputs, duration, config=config,
                                 output_rate=output_rate, air_velocities=gusts, initial=point,
-                                pilot=flown[0][0], hands_off=[h for _, h in flown])
+                                pilot=holding, hands_off=hands_off)
     else:
         frames = [simulate_linear(primed, schedule, duration, speed=speed, theta=theta,
                                   phi=phi, trim_controls=controls, config=config,
                                   output_rate=output_rate, air_velocity=field,
-                                  pilot=holding, hands_off=hands_off)
-                  for schedule, field, (holding, hands_off) in zip(inputs, gusts, flown,
-                                                                   strict=True)]
+                                  pilot=holding, hands_off=busy)
+                  for schedule, field, busy in zip(inputs, gusts, hands_off, strict=True)]
     truth = {
         "model": model, "speed_m_s": speed, "theta_rad": theta, "phi_rad": phi,
         "trim_controls": dict(zip(CONTROLS, controls.tolist(), strict=True)),
@@ -197,9 +197,10 @@ def fly_batch(schedules: Sequence[Sequence[Manoeuvre]], duration: float, *,
     flights = []
     for frame, field, rng, seed, manoeuvres in zip(frames, gusts, rngs, seeds, schedules,
                                                    strict=True):
-        through_air = frame.copy()
+        through_air = frame
         if field is not None:
             time = frame["time"].to_numpy()
+            through_air = frame.copy()
             through_air[["u", "v", "w"]] -= np.column_stack(
                 [np.interp(time, field.time, field.drawn[:, axis]) for axis in range(3)])
         one = truth | {"seed": seed, "manoeuvres": [m.as_dict() for m in manoeuvres]}
@@ -229,16 +230,15 @@ class _recorded:
         return self.drawn
 
 
-def _pilot(pilot, manoeuvres, aircraft, trim_state, trim_controls, jacobian, config):
-    """The pilot of :func:`fly` and where he lets go of the controls."""
+def _pilot(pilot, aircraft, trim_state, trim_controls, jacobian, config):
+    """The pilot of :func:`fly` and, per control, whether he lets go of it during inputs."""
     if pilot is None:
         return None, None
     if isinstance(pilot, Pilot):
-        return pilot, flying(manoeuvres)
+        return pilot, np.ones(len(CONTROLS), dtype=bool)
     if pilot != "adapted":
         raise SimulationError(f"pilot must be 'adapted', a Pilot or None, not {pilot!r}")
-    pilot, free = adapted_pilot(aircraft, trim_state, trim_controls, jacobian, config)
-    return pilot, flying(manoeuvres, free=free)
+    return adapted_pilot(aircraft, trim_state, trim_controls, jacobian, config)
 
 
 def flying(manoeuvres: Sequence[Manoeuvre], settle: float = 2.0,
