@@ -49,6 +49,8 @@ def _progress_bar(path: Path):
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="flightlog", prog_name="flightlog",
+                      message="%(prog)s %(version)s")
 @click.option("--verbose", is_flag=True, help="Show the traceback of an error.")
 @click.pass_context
 def cli(ctx: click.Context, verbose: bool) -> None:
@@ -484,6 +486,46 @@ def demo(output_dir: Path) -> None:
                        f"rbfn error median {errors.median():.2f} %, 90th percentile "
                        f"{errors.quantile(0.9):.1f} % over {len(errors)} non-zero truths")
     stdout.print(result.summary())
+
+
+@cli.command("inspect")
+@click.argument("recording", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--map-template", "template", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write a channel map TOML: recognised fields as signals, the others "
+                   "commented out.")
+@click.option("--json", "as_json", is_flag=True, help="Print the listing as JSON.")
+def inspect_command(recording: Path, template: Path | None, as_json: bool) -> None:
+    """List the topics, messages, columns or variables of RECORDING: counts, rates [Hz], time
+    spans [s] and numeric fields with the units the file states."""
+    import json
+
+    from rich.markup import escape
+
+    from flightlog.inspect import field_summary, inspect_recording, write_map_template
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FlightLogWarning)
+        inventory = inspect_recording(recording)
+    if as_json:
+        print(json.dumps(inventory.to_dict(), indent=1))
+    else:
+        table = Table(title=f"{recording.name} ({inventory.format})", title_justify="left")
+        for name in ("topic", "type", "count", "rate [Hz]", "span [s]", "numeric fields"):
+            numeric = name in ("count", "rate [Hz]", "span [s]")
+            table.add_column(escape(name), justify="right" if numeric else "left",
+                             no_wrap=numeric)
+        for topic in inventory.topics:
+            name = topic.topic if topic.instances == 1 else (
+                f"{topic.topic}[{topic.instance}]" if topic.instance is not None
+                else f"{topic.topic} ({topic.instances} instances)")
+            fields = escape(field_summary(topic.fields))  # "[deg]" is not rich markup
+            table.add_row(escape(name), escape(topic.kind), str(topic.count),
+                          "" if topic.rate_hz is None else f"{topic.rate_hz:.4g}",
+                          "" if topic.span_s is None else f"{topic.span_s:.4g}", fields)
+        stdout.print(table)
+    if template is not None:
+        write_map_template(inventory, template)
+        stdout.print(f"wrote {template}")
 
 
 def _terminate(signum, frame) -> None:
