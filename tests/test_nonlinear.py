@@ -36,7 +36,7 @@ def flights(tmp_path_factory):
         out = {}
         for flight in threes:
             estimate, found = experiment.estimate_3211s(flight, n_resamples=50)
-            scores = experiment.score(estimate, flight.truth)
+            scores = experiment.score(estimate, flight.truth, flight.table)
             out[flight.amplitude] = Scored(estimate, found, experiment.summary(scores),
                                            experiment.verify_on_sweeps(estimate, sweep),
                                            flight.truth)

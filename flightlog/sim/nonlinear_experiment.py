@@ -52,6 +52,7 @@ SWEEP = {"omega_min": 2.0, "omega_max": 10.0, "sweep_time": 10.0}  # [rad/s], [s
 SWEEP_SPACING = 15.0  # [s]
 NOISE = 0.01  # [-] of each signal's standard deviation
 MOVING = 0.2  # [-] 5-95 % range of a true local derivative that makes it "moving"
+EXCITED = 0.2  # [-] of an input's largest excursion from trim that counts as excited
 
 
 def schedule(amplitude: float, shape: str = "3211") -> list[Manoeuvre]:
@@ -114,22 +115,32 @@ def estimate_3211s(flight: Flight, n_resamples: int = 200) -> tuple[Estimate, pd
                            n_resamples=n_resamples), found
 
 
-def score(estimate: Estimate, truth: dict) -> pd.DataFrame:
+def score(estimate: Estimate, truth: dict, table) -> pd.DataFrame:
     """Per primary derivative: how far its true local value moves, the trace R^2, and the
     errors at trim of both methods (see the module docstring).
+
+    ``trace_r2_excited`` is the trace R^2 over only the samples where the derivative's own
+    input is away from its trim by more than ``EXCITED`` of its largest excursion (read
+    from the flight ``table``).
 
     Returns
     -------
     pandas.DataFrame
         ``derivative``, ``true_at_trim``, ``moves`` [-], ``moving`` (bool), ``trace_r2``
-        [-], ``rbfn_at_trim_error``, ``ols_error``, ``rbfn_value_error`` [-] (the trace
-        mean against the true mean over the same samples), ``ols_mean_error`` [-].
+        [-], ``trace_r2_excited`` [-], ``rbfn_at_trim_error``, ``ols_error``,
+        ``rbfn_value_error`` [-] (the trace mean against the true mean over the same
+        samples), ``ols_mean_error`` [-].
     """
     local = truth["local"]
     traces = local["traces"]
     rows = estimate.derivatives.set_index(["method", "derivative"])
+    time = table.column("time").to_numpy()
     out = []
     for name in PRIMARY:
+        variable = name.split("_", 1)[1]
+        excursion = np.abs(np.interp(estimate.time, time, table.column(variable).to_numpy())
+                           - estimate.trim_point[variable])
+        excited = excursion > EXCITED * excursion.max()
         true = np.interp(estimate.time, traces["time"], traces[name])
         at_trim = local["at_trim"][name]
         moves = float(np.ptp(np.percentile(true, [5, 95])) / abs(at_trim))
@@ -138,6 +149,7 @@ def score(estimate: Estimate, truth: dict) -> pd.DataFrame:
             "derivative": name, "true_at_trim": at_trim, "moves": moves,
             "moving": moves > MOVING,
             "trace_r2": float(r2_score(true, estimate.traces[name])),
+            "trace_r2_excited": float(r2_score(true[excited], estimate.traces[name][excited])),
             "rbfn_at_trim_error": abs(rows.loc[("rbfn", name), "at_trim"] / at_trim - 1),
             "ols_error": abs(ols / at_trim - 1),
             "rbfn_value_error": abs(rows.loc[("rbfn", name), "value"] / true.mean() - 1),
@@ -152,6 +164,8 @@ def summary(scores: pd.DataFrame) -> dict[str, float]:
     return {
         "moving": int(len(moving)),
         "trace_r2_moving": float(moving["trace_r2"].median()) if len(moving) else np.nan,
+        "trace_r2_excited_moving": float(moving["trace_r2_excited"].median())
+        if len(moving) else np.nan,
         "rbfn_at_trim_moving": float(moving["rbfn_at_trim_error"].median())
         if len(moving) else np.nan,
         "ols_moving": float(moving["ols_error"].median()) if len(moving) else np.nan,

@@ -104,7 +104,7 @@ def main() -> None:
         results, per_derivative, verification = [], [], []
         for flight in flights:
             estimate, _ = experiment.estimate_3211s(flight)
-            scores = experiment.score(estimate, flight.truth)
+            scores = experiment.score(estimate, flight.truth, flight.table)
             figures = experiment.summary(scores)
             flown = flight.table.to_pandas()
             envelope = {"largest bank [deg]": float(np.rad2deg(flown["phi"].abs().max())),
@@ -139,6 +139,7 @@ def write_page(path: Path, table, details, checks, seed: int) -> None:
     e = experiment
     largest = details[details["amplitude_deg"] == max(e.AMPLITUDES)]
     top = table[table["amplitude_deg"] == max(e.AMPLITUDES)].iloc[0]
+    low = table[table["amplitude_deg"] == min(e.AMPLITUDES)].iloc[0]
     lines = [
         "# The delta method on nonlinear flight",
         "",
@@ -167,7 +168,9 @@ def write_page(path: Path, table, details, checks, seed: int) -> None:
         "",
         markdown(table.rename(columns={
             "amplitude_deg": "amplitude [deg]", "moving": "moving (of 25)",
-            "trace_r2_moving": "trace R^2, moving", "rbfn_at_trim_moving":
+            "trace_r2_moving": "trace R^2, moving",
+            "trace_r2_excited_moving": "trace R^2 where its input moves, moving",
+            "rbfn_at_trim_moving":
             "rbfn at_trim error, moving", "ols_moving": "ols error, moving",
             "rbfn_at_trim_all": "rbfn at_trim error, all 25", "ols_all": "ols error, all 25"})),
         "",
@@ -180,16 +183,18 @@ def write_page(path: Path, table, details, checks, seed: int) -> None:
         "is nearer the derivative there at every amplitude (the ratio columns). Even at 1 "
         "deg with 0.3 s pulses the model is not linear: a dozen primary derivatives move by "
         "more than 20 % over the span, and least squares is already more than 2 % off.",
-        "- **The traces do not follow the local derivative over a whole span** (median "
-        "R^2 far below 0.8). In the plots the trace tracks the truth where the manoeuvre "
-        "moves the derivative's own input (X_q and M_u during the longitudinal 3211) and "
-        "stays near its mean elsewhere: a derivative by an input that does not move is "
-        "extrapolated by the network, not measured. The truth also jumps with each control "
-        "step (X_u with collective), which a fit on 2 Hz low-passed data cannot resolve. "
-        "Multi-axis excitation (simultaneous, uncorrelated inputs on all controls, such as "
-        "orthogonal multisines) would put data where the cross terms are; per-derivative "
-        "scoring restricted to the samples where its input is excited is the fair measure "
-        "of what one manoeuvre can show.",
+        "- **The traces do not follow the local derivative** (median R^2 far below 0.8). "
+        "In the plots the trace tracks the truth in places (X_q and M_u during the "
+        "longitudinal 3211) and misses elsewhere: the local value of a derivative moves "
+        "with the other states and controls (Z_w with speed after the longitudinal input, "
+        "X_u with each collective step), and a network fitted to four single-axis inputs "
+        "has seen few of those combinations; the control steps are also faster than the "
+        "2 Hz low-pass the fit sees. Scored only where the derivative's own input moves, "
+        f"the median R^2 is {low['trace_r2_excited_moving']:.2f} at 1 deg and "
+        f"{top['trace_r2_excited_moving']:.2f} at 4 deg (over the whole span "
+        f"{low['trace_r2_moving']:.2f} and {top['trace_r2_moving']:.2f}). Excitation that "
+        "covers the combinations (simultaneous, uncorrelated inputs on all controls, such "
+        "as orthogonal multisines) is what the local traces would need.",
         f"- **At 4 deg the flight leaves any trim** ({top['largest bank [deg]']:.0f} deg "
         f"of bank, u {top['speed u [m/s]']} m/s) and both methods are "
         f"{100 * top['rbfn_at_trim_all']:.0f} and {100 * top['ols_all']:.0f} % off at trim: "
@@ -206,7 +211,7 @@ def write_page(path: Path, table, details, checks, seed: int) -> None:
         "## Every primary derivative at 4 deg",
         "",
         markdown(largest[["derivative", "true_at_trim", "moves", "moving", "trace_r2",
-                          "rbfn_at_trim_error", "ols_error", "rbfn_value_error",
+                          "trace_r2_excited", "rbfn_at_trim_error", "ols_error", "rbfn_value_error",
                           "ols_mean_error"]]),
         "",
         "`rbfn_value_error` is the trace mean (`value`) against the true local derivative "
