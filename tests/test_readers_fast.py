@@ -5,9 +5,11 @@ files, on damage only the data section CRC shows, on edge-case payloads; and the
 from __future__ import annotations
 
 import json
+import tracemalloc
 import warnings
 from pathlib import Path
 
+import lz4.frame
 import numpy as np
 import pyarrow as pa
 import pytest
@@ -18,7 +20,13 @@ from mcap.writer import Writer
 from mcap_ros2._dynamic import serialize_dynamic
 from recordings import channel_map_text, write_recording
 
-from flightlog import ChannelMapError, RecordingError, load_channel_map, read_flight
+from flightlog import (
+    ChannelMapError,
+    RecordingError,
+    ingest_report,
+    load_channel_map,
+    read_flight,
+)
 from flightlog.channel_map import TimeSpec, channel_map_from_dict, parse_field_path
 from flightlog.readers import mcap_fast
 from flightlog.readers.cdr_columns import CdrColumns
@@ -132,6 +140,56 @@ def test_progress_is_driven_by_bytes(tmp_path):
     seen: list[int] = []
     read_mcap(path, mapping, progress=seen.append)
     assert len(seen) > 10 and seen == sorted(seen) and seen[-1] == path.stat().st_size
+
+
+
+BOMB = 32 << 20  # [bytes] of zeros behind the hostile chunk's records: some 130 KB as lz4
+
+
+def _write_with_hostile_lz4_chunk(path: Path, monkeypatch, hostile: int) -> Path:
+    """The test recording in lz4 chunks, the ``hostile``-th (from 0) compressed as its records
+    and :data:`BOMB` zero bytes behind them, with no content size in the frame header: the
+    chunk declares its records' size and CRC, its frame inflates to 32 MB more."""
+    compress, calls = lz4.frame.compress, []
+
+    def compress_one(data: bytes) -> bytes:
+        calls.append(len(data))
+        if len(calls) - 1 == hostile:
+            return compress(data + bytes(BOMB), store_size=False)
+        return compress(data)
+
+    with monkeypatch.context() as patch:  # mcap's Writer compresses each chunk with this
+        patch.setattr(lz4.frame, "compress", compress_one)
+        return write_recording(path, "json", "lz4", duration=1.0)
+
+
+def test_an_lz4_chunk_inflating_past_its_declared_size_is_a_damaged_chunk(tmp_path, monkeypatch):
+    clean = tmp_path / "clean.mcap"
+    write_recording(clean, "json", "lz4", duration=1.0)
+    hostile = layout(clean.read_bytes()).spans[2]  # the chunks are cut as in the clean copy
+    path = tmp_path / "hostile.mcap"
+    mapping = load_channel_map(_write_with_hostile_lz4_chunk(path, monkeypatch, hostile=2))
+    assert path.stat().st_size < clean.stat().st_size + BOMB // 100
+    tracemalloc.start()
+    try:  # the fast path declines it, having inflated no more than the chunk declares
+        with pytest.raises(NotFast, match="inflates to more than the .* bytes the chunk declares"):
+            mcap_fast.read_topics(path, mapping)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < BOMB / 8
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
+        table = read_flight(path, mapping)
+    report = ingest_report(table)
+    (loss,) = report.losses
+    assert loss["what"] == "damaged chunk"
+    assert "inflates to more than" in loss["detail"]
+    assert loss["messages_lost"] == {layout(clean.read_bytes()).topics[c]: n
+                                     for c, n in hostile.counts.items()}
+    read = {topic: v["records"] for topic, v in report.inventory.items()}
+    assert sum(read.values()) == sum(layout(clean.read_bytes()).totals().values()) - sum(
+        hostile.counts.values())
 
 
 # -- recordings written here -------------------------------------------------------------------

@@ -4,7 +4,8 @@ Why not the library path alone: :class:`mcap.reader.NonSeekingReader` builds a P
 record and the decoder factories another per message, which holds ingest to some 50-130 k
 messages per second. Here the summary (chunk indexes, message indexes) says which chunks hold
 mapped channels; each such chunk is decompressed once (a thread decompresses the next chunk
-while this one is decoded), its message records are located in bulk from the message index with
+while this one is decoded, through the bounded :func:`flightlog.readers.mcap_inflate.inflate` the
+library path uses too), its message records are located in bulk from the message index with
 numpy (or, in a chunk or an unchunked file without one, by walking the record headers), and the
 payloads of each channel are decoded together (:mod:`flightlog.readers.payload_columns`,
 :mod:`flightlog.readers.cdr_columns`). Only the numeric columns outlive a chunk. Chunk CRCs are
@@ -34,16 +35,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO
 
-import lz4.frame
 import numpy as np
-import zstandard
 from mcap.reader import SeekingReader
 from mcap.records import Channel, ChunkIndex, Schema
 from mcap.well_known import MessageEncoding, SchemaEncoding
 
 from flightlog.channel_map import ChannelMap, SignalSpec, TimeSpec, parse_field_path
 from flightlog.readers.cdr_columns import CdrColumns
-from flightlog.readers.mcap_inflate import RECORD_SIZE_LIMIT
+from flightlog.readers.mcap_inflate import Unreadable, inflate
 from flightlog.readers.payload_columns import (
     FieldPath,
     JsonColumns,
@@ -291,23 +290,12 @@ def _decompress(raw: bytes, index: ChunkIndex) -> bytes:
     start = 49 + name_length
     if start + data_length != index.chunk_length:
         raise NotFast("chunk data length does not fill the chunk")
-    data = memoryview(raw)[start:start + data_length]
-    if size > RECORD_SIZE_LIMIT:
-        raise NotFast(f"chunk declares {size} bytes uncompressed")
-    if name == "zstd":  # a frame's own content size must not exceed the chunk's: it is allocated
-        if zstandard.frame_content_size(data) > size:
-            raise NotFast("zstd frame larger than its chunk")
-        records = zstandard.decompress(data, max_output_size=size)
-    elif name == "lz4":
-        if lz4.frame.get_frame_info(data)["content_size"] > size:
-            raise NotFast("lz4 frame larger than its chunk")
-        records = lz4.frame.decompress(data)
-    elif name == "":
-        records = bytes(data)
-    else:
-        raise NotFast(f"compression {name!r}")
-    if len(records) != size or (crc != 0 and zlib.crc32(records) != crc):
-        raise NotFast("chunk CRC or size does not match")
+    try:  # the library path's bounded inflation: a frame never grows past the declared size
+        records = inflate(name, memoryview(raw)[start:start + data_length], size)
+    except Unreadable as exc:
+        raise NotFast(f"chunk does not inflate as declared: {exc}") from exc
+    if crc != 0 and zlib.crc32(records) != crc:
+        raise NotFast("chunk CRC does not match")
     return records
 
 
