@@ -85,8 +85,8 @@ def test_at_large_amplitude_at_trim_within_three_percent_and_half_least_squares(
 
 
 @pytest.mark.xfail(strict=True, reason="measured median R^2 0.09 at 1 deg and -0.10 at 4 deg: "
-                   "the traces follow the true local derivative where the manoeuvre moves "
-                   "its input, not elsewhere")
+                   "four single-axis inputs show the network few of the combinations of "
+                   "states and controls the local derivatives move with")
 @pytest.mark.parametrize("amplitude", [1.0, 4.0])
 def test_the_trace_follows_the_true_local_derivative(flights, amplitude):
     assert flights[amplitude].figures["trace_r2_moving"] >= 0.8
