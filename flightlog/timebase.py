@@ -6,6 +6,17 @@ sample, and grid points inside a gap longer than ``gap_factor`` of the signal's 
 period, are null (NaN here, null in the flight table). Timestamps that go backwards are sorted and
 samples sharing a timestamp are averaged; both are counted and reported, never hidden.
 
+A signal recorded faster than the grid is low-passed before it is interpolated, so that what lies
+above the grid's Nyquist frequency does not alias into the band below it: a Butterworth filter of
+order :data:`LOWPASS_ORDER` with its cutoff at :data:`LOWPASS_FRACTION` of the grid's Nyquist
+frequency (where :func:`scipy.signal.decimate` puts it), run forward and back
+(:func:`scipy.signal.sosfiltfilt`: zero phase, the magnitude response squared, -6 dB at the
+cutoff), over each continuous stretch between gaps on its own, on the samples' straight-line
+trend removed and added back (a ramp stays exact, and a drifting signal has no step at the
+stretch's ends to ring). The filter takes the samples of a stretch as evenly spaced at the
+signal's median rate. Nulls stay where they were; the report row gives the cutoff. Signals at
+the grid's rate or slower are interpolated as they are.
+
 Samples beyond a signal's physical bound (``flightlog.schema.Signal.limit``) are dropped. When
 more than a few go, in runs rather than as isolated spikes, and the numbers would fit the bound
 in a common smaller unit (a rate in deg/s mapped as rad/s), the warning and the report say that
@@ -33,6 +44,12 @@ COMMON_UNITS = {"rad/s": ("deg/s",), "rad": ("deg",), "rad/s^2": ("deg/s^2",),
                 "m/s": ("knot", "km/h", "ft/s"), "m/s^2": ("ft/s^2", "cm/s^2")}
 # A unit fits when the largest value in it lies within the bound and above this share of it.
 PLAUSIBLE_SHARE = 0.01
+# Rates within this share of each other are one rate (a clock 0.5 % fast is not resampled).
+RATE_TOLERANCE = 0.005
+# The anti-alias low-pass of a signal faster than the grid: Butterworth order, and its cutoff as
+# a share of the grid's Nyquist frequency.
+LOWPASS_ORDER = 8
+LOWPASS_FRACTION = 0.8
 
 
 @dataclass
@@ -54,6 +71,7 @@ class AlignmentStats:
     samples_out: int = 0
     nulls: int = 0
     unit_hint: str = ""
+    lowpass_hz: float | None = None  # cutoff of the anti-alias low-pass, if one was applied
 
     def to_dict(self) -> dict:
         """The row as plain data."""
@@ -74,7 +92,7 @@ def common_rate(rates: list[float]) -> float:
     if not finite:
         raise RecordingError("no signal has two samples or more: cannot find a sample rate")
     rate = max(finite)
-    return float(round(rate)) if abs(rate - round(rate)) <= 0.005 * rate else rate
+    return float(round(rate)) if abs(rate - round(rate)) <= RATE_TOLERANCE * rate else rate
 
 
 def uniform_grid(signals: list[RawSignal], rate: float) -> np.ndarray:
@@ -105,7 +123,8 @@ def align(
     values : dict of str to numpy.ndarray
         Each signal on ``time``, NaN where null.
     stats : list of AlignmentStats
-        Per signal: rates, counts, gaps and nulls.
+        Per signal: rates, counts, gaps, nulls, and the cutoff of the low-pass applied to a
+        signal faster than ``rate``.
     """
     usable = [s for s in signals if np.isfinite(s.values).any()]
     if not usable:
@@ -129,6 +148,9 @@ def align(
         else:
             placement = _Placement.on(time, grid, gap_factor)
         row.gaps, row.gap_seconds = placement.gaps, placement.gap_seconds
+        if row.source_rate_hz > (1.0 + RATE_TOLERANCE) * rate and samples.size > 1:
+            row.lowpass_hz = LOWPASS_FRACTION * rate / 2.0
+            samples = _low_passed(time, samples, row.source_rate_hz, row.lowpass_hz, gap_factor)
         values[signal.name] = placement.interpolate(samples)
         row.samples_out = int(np.isfinite(values[signal.name]).sum())
         row.nulls = int(grid.size - row.samples_out)
@@ -230,6 +252,30 @@ def _sorted(signal: RawSignal, time: np.ndarray, values: np.ndarray, steps: np.n
         values = np.bincount(inverse, weights=values) / counts
         time = unique_time
     return time, values
+
+
+def _low_passed(time: np.ndarray, values: np.ndarray, rate: float, cutoff: float,
+                gap_factor: float) -> np.ndarray:
+    """``values`` low-passed at ``cutoff`` [Hz], zero phase, each stretch between gaps alone.
+
+    ``rate`` is the signal's own sample rate [Hz]; a gap is a step longer than ``gap_factor``
+    median steps, as :class:`_Placement` finds them.
+    """
+    from scipy.signal import butter, detrend, sosfiltfilt  # only when a signal is resampled
+
+    sos = butter(LOWPASS_ORDER, cutoff, fs=rate, output="sos")
+    padding = 3 * (2 * len(sos) + 1)  # sosfiltfilt's default, shortened for short stretches
+    steps = np.diff(time)
+    breaks = np.flatnonzero(steps > gap_factor * np.median(steps)) + 1
+    bounds = np.concatenate([[0], breaks, [values.size]])
+    out = values.copy()
+    for start, stop in zip(bounds[:-1], bounds[1:], strict=True):
+        if stop - start < 2:
+            continue
+        residual = detrend(values[start:stop], type="linear")
+        out[start:stop] = values[start:stop] - residual + sosfiltfilt(
+            sos, residual, padlen=min(padding, stop - start - 1))
+    return out
 
 
 @dataclass

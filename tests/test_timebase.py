@@ -4,9 +4,16 @@ import warnings
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
-from flightlog import FlightLogWarning, RecordingError
+from flightlog import (
+    FlightLogWarning,
+    RecordingError,
+    ingest_report,
+    load_flight,
+    read_flight,
+    write_flight,
+)
 from flightlog.readers.raw import RawSignal
 from flightlog.timebase import align, common_rate
 
@@ -149,3 +156,60 @@ def test_clock_jump_back_is_named():
     raw = RawSignal("a", t, np.sin(t), "", "a", "")
     with pytest.warns(FlightLogWarning, match="clock jumps back 1.99 s at 4.990 s"):
         align([raw])
+
+
+def tone(name, hz, rate=200.0, duration=4.0):
+    t = np.arange(int(round(duration * rate))) / rate
+    return RawSignal(name, t, np.sin(2 * np.pi * hz * t), "1", name, "1")
+
+
+def amplitude(time, values, hz):
+    """Amplitude of the ``hz`` sine in ``values`` by least squares. [1]"""
+    basis = np.column_stack([np.sin(2 * np.pi * hz * time), np.cos(2 * np.pi * hz * time)])
+    coefficients, *_ = np.linalg.lstsq(basis, values, rcond=None)
+    return float(np.hypot(*coefficients))
+
+
+def test_a_tone_above_the_new_nyquist_frequency_is_filtered_not_aliased():
+    # 35 Hz at 200 Hz onto 50 Hz: interpolated as it is, it would be a 15 Hz tone of amplitude 1
+    slow = tone("slow", 3.0, rate=50.0)
+    time, values, stats = align([tone("high", 35.0), tone("low", 2.0), slow], rate=50.0)
+    assert np.isfinite(values["high"]).all() and np.isfinite(values["low"]).all()
+    # measured 1.55e-3 of the 15 Hz alias over the record; 8.2e-4 at most 0.2 s from its ends
+    # (the low-pass starts and ends at the record's ends: up to 0.087 at the very ends)
+    assert amplitude(time, values["high"], 15.0) == pytest.approx(1.55e-3, rel=0.2)
+    assert np.abs(values["high"][10:-10]).max() == pytest.approx(8.2e-4, rel=0.2)
+    # 2 Hz passes: measured error 2.1e-4 at most (at the ends), amplitude 1 - 3e-7
+    assert_allclose(values["low"], np.sin(2 * np.pi * 2.0 * time), atol=3e-4)
+    assert amplitude(time, values["low"], 2.0) == pytest.approx(1.0, abs=1e-5)
+    # a signal at the table's rate is not filtered: its samples, exactly
+    assert_array_equal(values["slow"], slow.values)
+    rows = {s.name: s for s in stats}
+    assert (rows["high"].lowpass_hz, rows["low"].lowpass_hz, rows["slow"].lowpass_hz) == (
+        20.0, 20.0, None)
+
+
+def test_each_stretch_between_gaps_is_filtered_alone_and_nulls_stay():
+    raw = tone("high", 35.0)
+    keep = (raw.time < 1.5) | (raw.time >= 2.0)
+    gapped = RawSignal("high", raw.time[keep], raw.values[keep], "1", "high", "1")
+    time, values, stats = align([gapped], rate=50.0)
+    inside = (time > 1.495 + 1e-9) & (time < 2.0 - 1e-9)
+    assert np.isnan(values["high"][inside]).all() and np.isfinite(values["high"][~inside]).all()
+    assert stats[0].gaps == 1 and stats[0].lowpass_hz == 20.0
+    # each stretch has its own ends: 0.087 at most, as at a whole record's (0.38 if the filter
+    # ran across the gap as though the samples were contiguous)
+    assert np.abs(values["high"][~inside]).max() == pytest.approx(0.087, rel=0.05)
+
+
+def test_the_report_names_the_low_passed_signals_and_their_cutoff(tmp_path):
+    t = np.arange(800) / 200.0
+    lines = ["time [s],p [rad/s],theta1c [deg]"]
+    lines += [f"{a:.3f},{np.sin(2 * np.pi * 35.0 * a):.6g},{np.sin(a):.6g}" for a in t]
+    path = tmp_path / "flight.csv"
+    path.write_text("\n".join(lines) + "\n")
+    report = ingest_report(load_flight(write_flight(read_flight(path, rate=50.0),
+                                                     tmp_path / "flight.parquet")))
+    assert {s.name: s.lowpass_hz for s in report.signals} == {"p": 20.0, "theta1c": 20.0}
+    assert {s.name: s.lowpass_hz for s in ingest_report(read_flight(path)).signals} == {
+        "p": None, "theta1c": None}
