@@ -60,6 +60,8 @@ class IngestReport:
                                                   (row.out_of_order, "backward steps sorted"),
                                                   (row.duplicates, "repeated stamps averaged"))
                      if n]
+            if row.lowpass_hz:
+                notes.append(f"low-passed at {row.lowpass_hz:g} Hz (anti-alias)")
             table.add_row(row.name, row.source, row.source_unit, row.unit,
                           f"{row.source_rate_hz:.4g}", str(row.samples_in), str(row.samples_out),
                           f"{row.gaps} ({row.gap_seconds:.3g} s)" if row.gaps else "0",

@@ -43,6 +43,8 @@ def test_arrow_output_and_rate(tmp_path, mcap, capsys):
     out = tmp_path / "flight.arrow"
     code, stdout, _ = run(capsys, "ingest", path, "-o", out, "--map", map_path, "--rate", "50")
     assert code == 0 and "200 rows at 50 Hz" in stdout and out.is_file()
+    # the signals recorded faster than 50 Hz are low-passed before they are interpolated
+    assert "low-passed at 20 Hz (anti-alias)" in " ".join(stdout.split())
 
 
 def write_file(tmp_path, name, content):
