@@ -1,17 +1,16 @@
 """ArduPilot DataFlash logs: the real logs in shared/flight-data/dataflash, their physics, units
 from the file or the map, truncation, and bad maps."""
 
-import warnings
 
 import numpy as np
 import pytest
+from flight_checks import attitude_changes, read_damaged_copies
 from fvsysid import SHARED, require
 from numpy.testing import assert_allclose, assert_array_equal
-from test_readers_ulog import mutated
 
 from flightlog import ChannelMapError, RecordingError, UnitError, ingest_report, read_flight
 from flightlog.channel_map import channel_map_from_dict
-from flightlog.errors import DataLossWarning, FlightLogError, FlightLogWarning
+from flightlog.errors import DataLossWarning, FlightLogWarning
 from flightlog.readers.dataflash import DataFlashLog, read_dataflash
 from flightlog.schema import table_metadata, unit_of
 
@@ -63,24 +62,12 @@ def test_gyro_rates_integrate_to_the_recorded_attitude_change():
     # integrated over 2 s, against ATT's own change (Padfield Eq. 3.56)
     frame = read(COPTER_33, {**imu(units=True), **attitude(units=True)}).to_pandas()
     frame = frame.dropna(subset=["p", "phi"])
-    time, p, q, r = (frame[c].to_numpy() for c in ("time", "p", "q", "r"))
-    phi, theta, psi = (frame[c].to_numpy() for c in ("phi", "theta", "psi"))
-    rates = {
-        "phi": p + np.tan(theta) * (q * np.sin(phi) + r * np.cos(phi)),
-        "theta": q * np.cos(phi) - r * np.sin(phi),
-        "psi": (q * np.sin(phi) + r * np.cos(phi)) / np.cos(theta),
-    }
-    tolerance = {"phi": np.radians(2.0), "theta": np.radians(1.5), "psi": np.radians(0.3)}
-    moved = 0.0
-    for start in np.arange(8.0, 24.0, 2.0):
-        span = (time >= start) & (time <= start + 2.0)
-        for name, angle in (("phi", phi), ("theta", theta), ("psi", psi)):
-            change = angle[span][-1] - angle[span][0]
-            recorded = (change + np.pi) % (2 * np.pi) - np.pi  # heading is 0-360 deg
-            integrated = np.trapezoid(rates[name][span], time[span])
-            assert abs(integrated - recorded) < tolerance[name], (start, name)
-            moved = max(moved, abs(recorded))
-    assert moved > np.radians(5)
+    changes = attitude_changes(frame, np.arange(8.0, 24.0, 2.0), 2.0)
+    tolerance = changes["angle"].map(
+        {"phi": np.radians(2.0), "theta": np.radians(1.5), "psi": np.radians(0.3)})
+    error = (changes["integrated"] - changes["recorded"]).abs()
+    assert (error < tolerance).all(), changes[error >= tolerance]
+    assert changes["recorded"].abs().max() > np.radians(5)
 
 
 def test_quaternion_gives_the_attitude_the_log_records():
@@ -257,16 +244,7 @@ def test_damaged_logs_give_a_table_or_one_clean_error(tmp_path):
     rng = np.random.default_rng(14)
     for source, units in ((PLANE_382, True), (COPTER_462, False)):
         mapping = channel_map_from_dict({"signals": imu(units=units)}, units_in_file=True)
-        data = require(source).read_bytes()
-        for case in range(20):
-            path = tmp_path / f"{source.stem}_{case}.bin"
-            path.write_bytes(mutated(data, rng))
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                try:
-                    read_flight(path, mapping)
-                except FlightLogError as exc:
-                    assert str(path) in str(exc)
+        read_damaged_copies(require(source), mapping, tmp_path, 20, rng)
 
 
 def test_a_damaged_format_is_named(tmp_path):

@@ -5,6 +5,7 @@ import h5py
 import numpy as np
 import pytest
 import scipy.io
+from flight_checks import attitude_changes
 from fvsysid import SHARED, require
 from numpy.testing import assert_allclose, assert_array_equal
 
@@ -41,22 +42,11 @@ def test_gyro_rates_integrate_to_the_recorded_attitude_change():
     # Euler rates from p q r and the attitude, integrated over 4 s, against the recorded
     # change (Padfield Eq. 3.56), through the aileron input (+-30 deg of bank) and the rudder
     frame = read_flight(require(AIL_RUD), attas_map("fAttasAilRud1")).to_pandas().dropna()
-    time, p, q, r = (frame[c].to_numpy() for c in ("time", "p", "q", "r"))
-    phi, theta, psi = (frame[c].to_numpy() for c in ("phi", "theta", "psi"))
-    rates = {
-        "phi": p + np.tan(theta) * (q * np.sin(phi) + r * np.cos(phi)),
-        "theta": q * np.cos(phi) - r * np.sin(phi),
-        "psi": (q * np.sin(phi) + r * np.cos(phi)) / np.cos(theta),
-    }
-    moved = 0.0
-    for start in (*np.arange(2.0, 30.0, 4.0), *np.arange(62.0, 86.0, 4.0)):
-        span = (time >= start) & (time <= start + 4.0)
-        for name, angle in (("phi", phi), ("theta", theta), ("psi", psi)):
-            recorded = angle[span][-1] - angle[span][0]
-            integrated = np.trapezoid(rates[name][span], time[span])
-            assert abs(integrated - recorded) < np.radians(1.5), (start, name)
-            moved = max(moved, abs(recorded))
-    assert moved > np.radians(25)
+    starts = (*np.arange(2.0, 30.0, 4.0), *np.arange(62.0, 86.0, 4.0))
+    changes = attitude_changes(frame, starts, 4.0)
+    error = (changes["integrated"] - changes["recorded"]).abs()
+    assert (error < np.radians(1.5)).all(), changes[error >= np.radians(1.5)]
+    assert changes["recorded"].abs().max() > np.radians(25)
 
 
 def test_rates_duration_and_the_joined_records_as_the_files_say():

@@ -6,12 +6,13 @@ import warnings
 
 import numpy as np
 import pytest
+from flight_checks import attitude_changes, read_damaged_copies
 from fvsysid import SHARED, require
 from numpy.testing import assert_allclose
 
 from flightlog import ChannelMapError, RecordingError, ingest_report, read_flight
 from flightlog.channel_map import channel_map_from_dict
-from flightlog.errors import DataLossWarning, FlightLogError, FlightLogWarning
+from flightlog.errors import DataLossWarning, FlightLogWarning
 from flightlog.readers.attitude import quaternion_to_euler
 from flightlog.schema import table_metadata
 
@@ -54,22 +55,10 @@ def test_gyro_rates_integrate_to_the_recorded_attitude_change():
     # its take-off: the Euler rates from p q r and the attitude, integrated, give the change
     # that the quaternion attitude records (Padfield Eq. 3.56)
     frame = read(FIXED_WING).to_pandas().dropna(subset=["p", "phi"])
-    time, p, q, r = (frame[c].to_numpy() for c in ("time", "p", "q", "r"))
-    phi, theta, psi = (frame[c].to_numpy() for c in ("phi", "theta", "psi"))
-    rates = {
-        "phi": p + np.tan(theta) * (q * np.sin(phi) + r * np.cos(phi)),
-        "theta": q * np.cos(phi) - r * np.sin(phi),
-        "psi": (q * np.sin(phi) + r * np.cos(phi)) / np.cos(theta),
-    }
-    moved = 0.0
-    for start in np.arange(0.7, 2.2, 0.5):
-        span = (time >= start) & (time <= start + 0.5)
-        for name, angle in (("phi", phi), ("theta", theta), ("psi", psi)):
-            recorded = angle[span][-1] - angle[span][0]
-            integrated = np.trapezoid(rates[name][span], time[span])
-            assert abs(integrated - recorded) < np.radians(1.5), (start, name)
-            moved = max(moved, abs(recorded))
-    assert moved > np.radians(35)
+    changes = attitude_changes(frame, np.arange(0.7, 2.2, 0.5), 0.5)
+    error = (changes["integrated"] - changes["recorded"]).abs()
+    assert (error < np.radians(1.5)).all(), changes[error >= np.radians(1.5)]
+    assert changes["recorded"].abs().max() > np.radians(35)
 
 
 def test_rates_duration_and_absolute_start_as_the_file_says():
@@ -217,32 +206,8 @@ def test_heading_is_unwrapped():
     assert_allclose(np.degrees(quaternion_to_euler(q)[2]), [170, 179, 182, 190], atol=1e-9)
 
 
-def mutated(data, rng):
-    """``data`` with bytes overwritten, a stretch cut out, or its end cut off."""
-    data = bytearray(data)
-    kind = rng.integers(3)
-    if kind == 0:
-        for where in rng.integers(len(data), size=rng.integers(1, 20)):
-            data[int(where)] = int(rng.integers(256))
-    elif kind == 1:
-        start, stop = np.sort(rng.integers(len(data), size=2))
-        del data[int(start):int(stop)]
-    else:
-        del data[int(rng.integers(len(data))):]
-    return bytes(data)
-
-
 def test_damaged_logs_give_a_table_or_one_clean_error(tmp_path):
     rng = np.random.default_rng(14)
     mapping = channel_map_from_dict({"signals": IMU})
     for source in (FIXED_WING, APPENDED):
-        data = require(source).read_bytes()
-        for case in range(15):
-            path = tmp_path / f"{source.stem}_{case}.ulg"
-            path.write_bytes(mutated(data, rng))
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                try:
-                    read_flight(path, mapping)
-                except FlightLogError as exc:
-                    assert str(path) in str(exc)
+        read_damaged_copies(require(source), mapping, tmp_path, 15, rng)
