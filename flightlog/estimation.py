@@ -51,7 +51,8 @@ PRIMARY = ("X_u", "X_w", "X_q", "X_theta1s", "Y_v", "Y_p", "Y_theta1c", "Y_theta
            "N_theta0tr")
 COLUMNS = ["derivative", "output", "input", "value", "std", "ci_low", "ci_high", "dimensional",
            "unit", "method", "identifiable", "note", "at_trim", "trace_std", "median"]
-#: Stretch before each manoeuvre whose median inputs are the trim it departs from. [s]
+#: Stretch before each manoeuvre that is the trim it departs from (the median inputs there
+#: for ``at_trim``; the mean for the verification's reference). [s]
 TRIM_WINDOW = 1.0
 #: A delta-method trace is called nonlinear over its span when its standard deviation is
 #: more than this fraction of the mean's magnitude and more than NONLINEAR_STD times the

@@ -26,9 +26,7 @@ from matplotlib.figure import Figure
 from estimator import r2_score, theil_inequality
 from flightlog.atomic import atomic_output
 from flightlog.errors import SignalNotFoundError, VerificationError
-
-TRIM_BEFORE = 1.0  # [s] of trim before a segment that set its reference
-
+from flightlog.estimation import TRIM_WINDOW
 
 
 def predict_segment(frame: pd.DataFrame, derivatives: pd.DataFrame, segment) -> pd.DataFrame:
@@ -50,7 +48,7 @@ def predict_segment(frame: pd.DataFrame, derivatives: pd.DataFrame, segment) -> 
     """
     time = frame["time"].to_numpy()
     inside = (time >= segment.t_start) & (time <= segment.analysis_end)
-    before = (time >= segment.t_start - TRIM_BEFORE) & (time < segment.t_start)
+    before = (time >= segment.t_start - TRIM_WINDOW) & (time < segment.t_start)
     if before.sum() < 3:
         before = inside & (time < segment.t_start + 0.2)
     columns = sorted(set(derivatives["output"]) | set(derivatives["input"]))

@@ -29,7 +29,8 @@ from flightlog.units import derivative_unit
 
 #: Rate of the grid the Jacobian is computed on. [Hz]
 RATE = 50.0
-#: Length of the stretch before a manoeuvre whose mean state and controls are its trim. [s]
+#: Length of the stretch before a manoeuvre whose mean state and controls are its trim, as
+#: ``flightlog.estimation.TRIM_WINDOW`` takes it for the estimate. [s]
 TRIM_WINDOW = 1.0
 #: Free response after a manoeuvre that belongs to its analysed span. [s]
 FREE_RESPONSE = 5.0
