@@ -93,6 +93,9 @@ def test_the_adapted_pilot_is_the_holding_pilot_where_the_aircraft_allows():
     # at 70 m/s the level-1 model diverges in pitch at 1.3 /s: the pilot tightens his loops
     # and keeps holding pitch through a longitudinal input
     point = trim(70.0, config)
+    a, _ = linear_system(lambda x, u: state_derivative(x, u, config), point.state,
+                         point.controls)
+    assert np.linalg.eigvals(a).real.max() == pytest.approx(1.33, abs=0.03)
     pilot, free = adapted_pilot(lambda x, u: state_derivative(x, u, config), point.state,
                                 point.controls, load_jacobian(point, config), config)
     assert pilot.bandwidth == 2.4 and list(free) == [True, False, True, True]
