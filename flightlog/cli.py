@@ -6,6 +6,7 @@ Exit codes: 0 ok, 1 bad data (one line ``flightlog: error: ...``), 2 bad usage, 
 
 from __future__ import annotations
 
+import importlib
 import signal
 import sys
 import threading
@@ -15,27 +16,41 @@ from pathlib import Path
 
 import click
 import numpy as np
-from rich.console import Console
 from rich.progress import BarColumn, DownloadColumn, Progress, TimeRemainingColumn
 from rich.table import Table
 
 from flightlog.atomic import write_csv
-from flightlog.errors import FlightLogError, FlightLogWarning
-from flightlog.ingest import (
-    OUTPUT_FORMATS,
-    ingest_report,
-    load_flight,
-    read_flight,
-    write_flight,
+from flightlog.cli_support import (
+    flight_input,
+    open_flight,
+    parse_names,
+    parse_window,
+    print_frame,
+    stderr,
+    stdout,
 )
+from flightlog.errors import FlightLogError, FlightLogWarning
+from flightlog.ingest import ingest_report, read_flight, write_flight
 from flightlog.schema import CONTROLS, unit_of
 
 # the estimator, segmentation and plotting load scikit-learn, scipy and matplotlib: they are
 # imported by the commands that use them, so that `flightlog ingest` and --help start fast
 METHODS = ("rbfn", "ols", "both")
+#: Commands defined in the packages they belong to, as "module:function", imported when used.
+PACKAGE_COMMANDS: dict[str, str] = {}
 
-stdout = Console(width=None if sys.stdout.isatty() else 140)
-stderr = Console(stderr=True)
+
+class _Commands(click.Group):
+    """The command group, with the package commands of PACKAGE_COMMANDS imported on demand."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted([*super().list_commands(ctx), *PACKAGE_COMMANDS])
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        if name not in PACKAGE_COMMANDS:
+            return super().get_command(ctx, name)
+        module, function = PACKAGE_COMMANDS[name].split(":")
+        return getattr(importlib.import_module(module), function)
 
 
 def _progress_bar(path: Path):
@@ -48,7 +63,7 @@ def _progress_bar(path: Path):
     return bar, lambda done: bar.update(task, completed=done)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="flightlog", prog_name="flightlog",
                       message="%(prog)s %(version)s")
 @click.option("--verbose", is_flag=True, help="Show the traceback of an error.")
@@ -97,38 +112,6 @@ def ingest(recording: Path, output: Path, mapping: Path | None, aircraft: str | 
         stdout.print(f"wrote {output} ({table.num_rows} rows, {table.num_columns} columns)")
 
 
-def flight_input(command):
-    """Add the FLIGHT argument and the options to ingest it when it is a recording."""
-    command = click.option(
-        "--aircraft", help="For a recording: aircraft TOML or built-in name (bo105).")(command)
-    command = click.option(
-        "--map", "mapping", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-        help="For a recording: its channel map TOML.")(command)
-    return click.argument(
-        "flight", type=click.Path(exists=True, dir_okay=False, path_type=Path))(command)
-
-
-def open_flight(flight: Path, mapping: Path | None, aircraft: str | None):
-    """A flight table from a .parquet/.arrow file, or from a recording ingested on the fly."""
-    if flight.suffix.lower() in OUTPUT_FORMATS:
-        return load_flight(flight)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FlightLogWarning)
-        return read_flight(flight, mapping, aircraft)
-
-
-def print_frame(frame, title: str, columns: list[str] | None = None) -> None:
-    """Print a DataFrame as a table, numbers to four significant digits."""
-    table = Table(title=title, title_justify="left")
-    columns = columns or list(frame.columns)
-    for name in columns:
-        table.add_column(name, justify="left" if frame[name].dtype == object else "right")
-    for row in frame[columns].itertuples(index=False):
-        table.add_row(*[("" if v != v else f"{v:.4g}") if isinstance(v, float) else str(v)
-                        for v in row])
-    stdout.print(table)
-
-
 @cli.command("segment")
 @flight_input
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
@@ -151,22 +134,6 @@ def segment_command(flight: Path, mapping: Path | None, aircraft: str | None,
     print_frame(found, f"{len(found)} segments in {flight.name}", columns)
     if output:
         stdout.print(f"wrote {output}")
-
-
-def _names(text: str | None) -> list[str] | None:
-    return [name.strip() for name in text.split(",") if name.strip()] if text else None
-
-
-def _window(text: str | None) -> tuple[float, float] | None:
-    if not text:
-        return None
-    try:
-        start, end = (float(part) for part in text.split(":"))
-    except ValueError as exc:
-        raise click.BadParameter(f"expected T0:T1 in seconds, got {text!r}") from exc
-    if end <= start:
-        raise click.BadParameter(f"window ends ({end}) before it starts ({start})")
-    return start, end
 
 
 def _cutoff(text: str | None) -> float | None:
@@ -236,8 +203,8 @@ def estimate_command(flight: Path, mapping: Path | None, aircraft: str | None,
     if per_segment and traces_path:
         raise click.UsageError("--traces writes the traces of one fit; not with --per-segment")
     table = open_flight(flight, mapping, aircraft)
-    options = {"inputs": _names(inputs), "outputs": _names(outputs), "method": method,
-               "window": _window(window), "seed": seed, "lowpass": _cutoff(lowpass)}
+    options = {"inputs": parse_names(inputs), "outputs": parse_names(outputs), "method": method,
+               "window": parse_window(window), "seed": seed, "lowpass": _cutoff(lowpass)}
     if segments_path is None:
         if kind or axis or per_segment:
             raise click.UsageError("--kind, --axis and --per-segment need --segments")

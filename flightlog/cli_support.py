@@ -1,0 +1,70 @@
+"""What the ``flightlog`` commands share: the consoles, the FLIGHT argument, tables printed.
+
+Commands of the other packages (campaigns, frequency responses, live) import from here, not
+from :mod:`flightlog.cli`, which registers them.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from flightlog.errors import FlightLogWarning
+from flightlog.ingest import OUTPUT_FORMATS, load_flight, read_flight
+
+stdout = Console(width=None if sys.stdout.isatty() else 140)
+stderr = Console(stderr=True)
+
+
+
+def flight_input(command):
+    """Add the FLIGHT argument and the options to ingest it when it is a recording."""
+    command = click.option(
+        "--aircraft", help="For a recording: aircraft TOML or built-in name (bo105).")(command)
+    command = click.option(
+        "--map", "mapping", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+        help="For a recording: its channel map TOML.")(command)
+    return click.argument(
+        "flight", type=click.Path(exists=True, dir_okay=False, path_type=Path))(command)
+
+
+def open_flight(flight: Path, mapping: Path | None, aircraft: str | None):
+    """A flight table from a .parquet/.arrow file, or from a recording ingested on the fly."""
+    if flight.suffix.lower() in OUTPUT_FORMATS:
+        return load_flight(flight)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FlightLogWarning)
+        return read_flight(flight, mapping, aircraft)
+
+
+def print_frame(frame, title: str, columns: list[str] | None = None) -> None:
+    """Print a DataFrame as a table, numbers to four significant digits."""
+    table = Table(title=title, title_justify="left")
+    columns = columns or list(frame.columns)
+    for name in columns:
+        table.add_column(name, justify="left" if frame[name].dtype == object else "right")
+    for row in frame[columns].itertuples(index=False):
+        table.add_row(*[("" if v != v else f"{v:.4g}") if isinstance(v, float) else str(v)
+                        for v in row])
+    stdout.print(table)
+
+
+def parse_names(text: str | None) -> list[str] | None:
+    return [name.strip() for name in text.split(",") if name.strip()] if text else None
+
+
+def parse_window(text: str | None) -> tuple[float, float] | None:
+    if not text:
+        return None
+    try:
+        start, end = (float(part) for part in text.split(":"))
+    except ValueError as exc:
+        raise click.BadParameter(f"expected T0:T1 in seconds, got {text!r}") from exc
+    if end <= start:
+        raise click.BadParameter(f"window ends ({end}) before it starts ({start})")
+    return start, end
