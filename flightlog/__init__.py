@@ -25,6 +25,7 @@ _LAZY = {
     "segment": "flightlog.segmentation",
     "Thresholds": "flightlog.segmentation",
     "load_segments": "flightlog.segmentation",
+    "batch": "flightlog.campaign",
     "estimate": "flightlog.estimation",
     "estimate_flight": "flightlog.estimation",
     "estimate_per_segment": "flightlog.estimation",

@@ -37,7 +37,9 @@ from flightlog.schema import CONTROLS, unit_of
 # imported by the commands that use them, so that `flightlog ingest` and --help start fast
 METHODS = ("rbfn", "ols", "both")
 #: Commands defined in the packages they belong to, as "module:function", imported when used.
-PACKAGE_COMMANDS: dict[str, str] = {}
+PACKAGE_COMMANDS = {
+    "batch": "flightlog.campaign.cli_batch:batch_command",
+}
 
 
 class _Commands(click.Group):
@@ -506,7 +508,7 @@ def main(argv: list[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _terminate)
     try:
-        cli.main(args=args, prog_name="flightlog", standalone_mode=False)
+        code = cli.main(args=args, prog_name="flightlog", standalone_mode=False)
     except click.exceptions.Exit as exc:
         return exc.exit_code
     except click.ClickException as exc:
@@ -523,7 +525,7 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
         print(f"flightlog: error: {exc}", file=sys.stderr)
         return 1
-    return 0
+    return code if isinstance(code, int) else 0  # a command's click.exceptions.Exit(N)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,93 @@
+"""``flightlog batch``: a whole campaign of recordings into one dataset, on Dask."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from flightlog.cli_support import print_frame, stderr, stdout
+
+STATUSES = ("ok", "partial", "error", "skipped")
+
+
+@click.command("batch")
+@click.argument("inputs", nargs=-1, required=True)
+@click.option("-o", "--output", "out", type=click.Path(file_okay=False, path_type=Path),
+              required=True, help="Campaign folder: flights/flight=<id>/part-0.parquet, "
+                                  "segments.parquet, derivatives.parquet, manifest.parquet.")
+@click.option("--map", "mapping", help="Channel map for every recording. Default: "
+                                       "<stem>.map.toml beside each, else the only "
+                                       "*.map.toml in its folder.")
+@click.option("--aircraft", help="Aircraft TOML or built-in name for every recording. "
+                                 "Default: aircraft.toml beside each, else its map's.")
+@click.option("--kind", type=click.Choice(["3211", "doublet", "sweep", "step"]),
+              default="3211", show_default=True,
+              help="Manoeuvres to estimate on: each alone and all together.")
+@click.option("--method", type=click.Choice(["rbfn", "ols", "both"]), default="rbfn",
+              show_default=True, help="RBFN delta method, least squares, or both.")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed of the network and the bootstrap.")
+@click.option("--lowpass", metavar="HZ|none", show_default="2 Hz",
+              help="Zero-phase low-pass of inputs and outputs before each fit [Hz].")
+@click.option("--pooled-only", is_flag=True,
+              help="Estimate on all manoeuvres of the kind together only, not on each.")
+@click.option("--scheduler", default="local", show_default=True,
+              help="'local' (a Dask LocalCluster on this machine) or the address of a "
+                   "running Dask scheduler (tcp://HOST:PORT).")
+@click.option("--workers", type=click.IntRange(min=1),
+              help="Worker processes of the local cluster. Default: one per core.")
+@click.option("--force", is_flag=True,
+              help="Redo every recording; default: skip those already done with the same "
+                   "options.")
+def batch_command(inputs: tuple[str, ...], out: Path, mapping: str | None,
+                  aircraft: str | None, kind: str, method: str, seed: int,
+                  lowpass: str | None, pooled_only: bool, scheduler: str,
+                  workers: int | None, force: bool) -> None:
+    """Ingest, segment and estimate every recording of INPUTS into one campaign dataset.
+
+    INPUTS are recordings, folders (searched recursively for .mcap, .csv, .ulg, .bin, .log
+    and .mat) and globs, as paths or fsspec URLs. A damaged recording is a row of the
+    manifest with its error; the others complete. Rerun to finish an interrupted campaign.
+    Exit 1 when any recording failed.
+    """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    from flightlog.campaign.batch import batch
+    from flightlog.cli import _cutoff
+
+    bar = Progress("[progress.description]{task.description}", BarColumn(),
+                   MofNCompleteColumn(), TimeElapsedColumn(), console=stderr,
+                   disable=not stderr.is_terminal)
+    task = bar.add_task("recordings", total=None)
+
+    def show_cluster(client) -> None:
+        link = getattr(client, "dashboard_link", None)
+        workers = len(client.scheduler_info().get("workers", {}))
+        stderr.print(f"Dask scheduler {client.scheduler.address}, {workers} workers"
+                     + (f", dashboard {link}" if link else ""), highlight=False)
+
+    skipped = [0]
+
+    def advance(row: dict, counts: dict) -> None:
+        skipped[0] = counts["skipped"]
+        summary = ", ".join(f"{counts[s]} {s}" for s in STATUSES if counts[s])
+        bar.update(task, advance=1, description=f"recordings ({summary})")
+        if row["status"] == "error":
+            stderr.print(f"flightlog: error: {row['message']}", highlight=False, markup=False)
+
+    with bar:
+        manifest = batch(list(inputs), out, mapping=mapping, aircraft=aircraft, kind=kind,
+                         method=method, seed=seed, lowpass=_cutoff(lowpass),
+                         per_segment=not pooled_only, scheduler=scheduler, workers=workers,
+                         force=force, progress=advance, on_cluster=show_cluster)
+    counts = manifest["status"].value_counts()
+    not_ok = manifest[manifest["status"] != "ok"]
+    if len(not_ok):
+        print_frame(not_ok, "recordings not ok", ["source", "status", "message"])
+    stdout.print(", ".join(f"{counts.get(s, 0)} {s}" for s in ("ok", "partial", "error"))
+                 + f" of {len(manifest)} recordings"
+                 + (f" ({skipped[0]} done before, skipped)" if skipped[0] else "")
+                 + f"; wrote {out}")
+    if counts.get("error", 0):
+        raise click.exceptions.Exit(1)
