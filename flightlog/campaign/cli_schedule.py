@@ -1,0 +1,86 @@
+"""``flightlog schedule``: each derivative of a campaign against the flight condition."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from flightlog.cli_support import parse_names, print_frame, stdout
+
+CONDITIONS = ("V", "u", "altitude", "mass")  # flightlog.campaign.schedule.CONDITIONS
+
+
+@click.command("schedule")
+@click.argument("campaign", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Schedule CSV to write: one row per estimate, schedule grid point and "
+                   "truth (column kind); x in against_unit, value, std, lower and upper in "
+                   "the derivative's unit.")
+@click.option("--against", type=click.Choice(CONDITIONS), default="V", show_default=True,
+              help="Flight condition: V mean speed [m/s], u mean body x velocity [m/s], "
+                   "altitude [m], mass [kg], over the samples of each estimate.")
+@click.option("--derivatives", "names",
+              help="Comma-separated derivatives (X_u,M_q,...); default every one in the "
+                   "campaign.")
+@click.option("--method", type=click.Choice(["rbfn", "ols"]), default="rbfn",
+              show_default=True, help="Which estimates the schedules go through.")
+@click.option("--per-segment", is_flag=True,
+              help="One point per segment's estimate (batch --per-segment) instead of one "
+                   "per flight (all its chosen segments together).")
+@click.option("--grid", "grid_points", type=click.IntRange(2), default=101, show_default=True,
+              help="Schedule points between the lowest and highest condition (the flown "
+                   "conditions are added).")
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path),
+              help="PNG: one panel per derivative, estimates with 95 % intervals, the "
+                   "schedule and its band, the truth where the recordings have a "
+                   ".truth.json beside them.")
+@click.option("--review", type=click.Path(dir_okay=False, path_type=Path),
+              help="Rerun recording (.rrd) of the same, on a timeline of the condition.")
+def schedule_command(campaign: Path, output: Path, against: str, names: str | None,
+                     method: str, per_segment: bool, grid_points: int, plot: Path | None,
+                     review: Path | None) -> None:
+    """Schedule each derivative of CAMPAIGN (written by flightlog batch) against a flight
+    condition.
+
+    The schedule is a Gaussian process through the estimates, each weighted by its own
+    variance (std^2), with a squared-exponential kernel and a white scatter term on the
+    condition scaled to 0..1; its amplitude, length scale (its smoothness) and scatter are
+    chosen by maximum marginal likelihood. The band is the posterior 95 % interval of the
+    schedule.
+    """
+    from rich.markup import escape
+
+    from flightlog.atomic import write_csv
+    from flightlog.campaign.schedule import (
+        plot_schedules,
+        schedule_campaign,
+        summary,
+        write_schedule_review,
+    )
+    from flightlog.errors import FlightLogError
+
+    if output.suffix.lower() != ".csv":
+        raise FlightLogError(f"{output}: the schedule is written as CSV; name it *.csv")
+    for path, suffix in ((plot, ".png"), (review, ".rrd")):
+        if path is not None and path.suffix.lower() != suffix:
+            raise FlightLogError(f"{path}: expected a {suffix} file")
+    for path in (output, plot, review):
+        if path is not None and not path.parent.is_dir():
+            raise FlightLogError(f"{path}: folder {path.parent} does not exist")
+    table, schedules = schedule_campaign(campaign, against=against, names=parse_names(names),
+                                         method=method, per_segment=per_segment,
+                                         grid_points=grid_points)
+    overview = summary(table, schedules)
+    written = [write_csv(table, output)]
+    if plot is not None:
+        written.append(plot_schedules(table, plot, f"{campaign.name}: {method} estimates "
+                                                   f"against {against}"))
+    if review is not None:
+        written.append(write_schedule_review(table, review, overview))
+    unit = escape(f"[{table['against_unit'].iloc[0]}]")  # not rich markup
+    print_frame(overview, f"schedules against {against} {unit} (Gaussian process; length "
+                          f"scale {unit}, scatter beyond the estimates' std and mean 95 % "
+                          "band half-width in the derivative's unit)")
+    for path in written:
+        stdout.print(f"wrote {path}")
