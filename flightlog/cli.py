@@ -39,6 +39,7 @@ METHODS = ("rbfn", "ols", "both")
 #: Commands defined in the packages they belong to, as "module:function", imported when used.
 PACKAGE_COMMANDS = {
     "batch": "flightlog.campaign.cli_batch:batch_command",
+    "schedule": "flightlog.campaign.cli_schedule:schedule_command",
 }
 
 
