@@ -4,8 +4,6 @@ The data flow one way: recording (.mcap/.csv) -> :func:`read_flight` -> flight t
 one time base, with forces and moments) -> later stages.
 """
 
-from flightlog.aircraft import Aircraft, load_aircraft
-from flightlog.channel_map import ChannelMap, SignalSpec, TimeSpec, load_channel_map
 from flightlog.errors import (
     AircraftError,
     ChannelMapError,
@@ -19,13 +17,24 @@ from flightlog.errors import (
     UnitError,
     VerificationError,
 )
-from flightlog.ingest import ingest_report, load_flight, read_flight, write_flight
 
+# every stage is imported on first use: `import flightlog` (and the CLI's --help) loads none of
+# numpy, pyarrow, pint, scikit-learn or matplotlib
 _LAZY = {
+    "Aircraft": "flightlog.aircraft",
+    "load_aircraft": "flightlog.aircraft",
+    "ChannelMap": "flightlog.channel_map",
+    "SignalSpec": "flightlog.channel_map",
+    "TimeSpec": "flightlog.channel_map",
+    "load_channel_map": "flightlog.channel_map",
+    "ingest_report": "flightlog.ingest",
+    "load_flight": "flightlog.ingest",
+    "read_flight": "flightlog.ingest",
+    "write_flight": "flightlog.ingest",
+    "batch": "flightlog.campaign",
     "segment": "flightlog.segmentation",
     "Thresholds": "flightlog.segmentation",
     "load_segments": "flightlog.segmentation",
-    "batch": "flightlog.campaign",
     "estimate": "flightlog.estimation",
     "estimate_flight": "flightlog.estimation",
     "estimate_per_segment": "flightlog.estimation",
@@ -38,7 +47,6 @@ _LAZY = {
 
 
 def __getattr__(name: str):
-    # stages that load scikit-learn, scipy or matplotlib are imported on first use
     if name in _LAZY:
         import importlib
 
@@ -48,9 +56,7 @@ def __getattr__(name: str):
 
 __all__ = [  # noqa: RUF022 -- the lazy names follow
     *_LAZY,
-    "Aircraft",
     "AircraftError",
-    "ChannelMap",
     "ChannelMapError",
     "DataLossWarning",
     "EstimationError",
@@ -59,14 +65,6 @@ __all__ = [  # noqa: RUF022 -- the lazy names follow
     "RecordingError",
     "ReviewError",
     "SignalNotFoundError",
-    "SignalSpec",
-    "TimeSpec",
     "UnitError",
     "VerificationError",
-    "ingest_report",
-    "load_aircraft",
-    "load_channel_map",
-    "load_flight",
-    "read_flight",
-    "write_flight",
 ]

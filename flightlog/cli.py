@@ -15,9 +15,6 @@ import warnings
 from pathlib import Path
 
 import click
-import numpy as np
-from rich.progress import BarColumn, DownloadColumn, Progress, TimeRemainingColumn
-from rich.table import Table
 
 from flightlog.atomic import write_csv
 from flightlog.cli_support import (
@@ -30,11 +27,9 @@ from flightlog.cli_support import (
     stdout,
 )
 from flightlog.errors import FlightLogError, FlightLogWarning
-from flightlog.ingest import ingest_report, read_flight, write_flight
-from flightlog.schema import CONTROLS, unit_of
 
-# the estimator, segmentation and plotting load scikit-learn, scipy and matplotlib: they are
-# imported by the commands that use them, so that `flightlog ingest` and --help start fast
+# numpy, pyarrow, pint, scikit-learn, scipy and matplotlib are imported by the commands that
+# use them, so that `flightlog --help` starts fast and each command loads only what it needs
 METHODS = ("rbfn", "ols", "both")
 #: Commands defined in the packages they belong to, as "module:function", imported when used.
 PACKAGE_COMMANDS = {
@@ -58,6 +53,8 @@ class _Commands(click.Group):
 
 def _progress_bar(path: Path):
     """A byte-driven progress bar on stderr when it is a terminal; else a no-op callback."""
+    from rich.progress import BarColumn, DownloadColumn, Progress, TimeRemainingColumn
+
     if not sys.stderr.isatty():
         return None, None
     bar = Progress("[progress.description]{task.description}", BarColumn(), DownloadColumn(),
@@ -98,6 +95,8 @@ def cli(ctx: click.Context, verbose: bool) -> None:
 def ingest(recording: Path, output: Path, mapping: Path | None, aircraft: str | None,
            rate: float | None, strict: bool, quiet: bool) -> None:
     """Turn RECORDING (.mcap or .csv) into a flight table and print the ingest report."""
+    from flightlog.ingest import ingest_report, read_flight, write_flight
+
     if output.suffix == "":
         output = output.with_suffix(".parquet")
     bar, progress = _progress_bar(recording)
@@ -119,17 +118,56 @@ def ingest(recording: Path, output: Path, mapping: Path | None, aircraft: str | 
 @flight_input
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               help="Segments CSV to write (kind, axis, t_start, t_end, analysis_end [s], "
-                   "amplitude [rad], dt_unit [s], f_min, f_max [rad/s], confidence, reason).")
+                   "amplitude [the control's unit], dt_unit [s], f_min, f_max [rad/s], "
+                   "confidence, reason).")
 @click.option("--explain", is_flag=True, help="Also list rejected candidates, with the reason.")
+@click.option("--controls", help="Comma-separated control columns to examine. Default: the "
+                                 "aircraft's controls (theta0,theta1s,theta1c,theta0tr where "
+                                 "its file names none).")
+@click.option("--min-amplitude", "min_amplitudes", multiple=True, metavar="[CONTROL=]QUANTITY",
+              help="Smallest input: an angle for every control in an angle unit (default "
+                   "0.3deg), or CONTROL=QUANTITY in a unit that converts to that control's "
+                   "(throttle=2percent, out1=0.05). Repeatable.")
+@click.option("--relative-amplitude", type=click.FloatRange(0.0, 1.0), show_default="0.1",
+              help="Smallest input as a fraction of the control's largest "
+                                      "departure from trim in the record [-].")
+@click.option("--noise-factor", type=click.FloatRange(0.0), show_default="5",
+              help="Smallest input in multiples of the control's measured noise [-].")
+@click.option("--reference-window", type=click.FloatRange(0.0, min_open=True),
+              show_default="40", help="Running median that follows the trim [s]; longer "
+                                      "than twice the longest pulse.")
+@click.option("--settle-time", type=click.FloatRange(0.0), show_default="5",
+              help="Free response kept after each input for estimation [s].")
+@click.option("--min-trim", type=click.FloatRange(0.0, min_open=True), show_default="3",
+              help="Shortest trim segment [s].")
+@click.option("--trim-rate", type=click.FloatRange(0.0, min_open=True), show_default="2",
+              help="Largest body rate in trim [deg/s].")
 def segment_command(flight: Path, mapping: Path | None, aircraft: str | None,
-                    output: Path | None, explain: bool) -> None:
-    """Find the manoeuvres (3211, doublet, sweep, step, trim) in FLIGHT.
+                    output: Path | None, explain: bool, controls: str | None,
+                    min_amplitudes: tuple[str, ...], relative_amplitude: float | None,
+                    noise_factor: float | None, reference_window: float | None,
+                    settle_time: float | None, min_trim: float | None,
+                    trim_rate: float | None) -> None:
+    """Find the manoeuvres (3211, doublet, multistep, sweep, step, trim) in FLIGHT.
 
     FLIGHT is a flight table (.parquet, .arrow) or a recording (.mcap with --map, .csv).
     """
-    from flightlog.segmentation import segment
+    import math
 
-    found = segment(open_flight(flight, mapping, aircraft), explain=explain)
+    from flightlog.segmentation import Thresholds, segment
+
+    floors: dict[str, str] = {}
+    for text in min_amplitudes:
+        control, _, quantity = text.rpartition("=")
+        floors[control.strip()] = quantity
+    given = {"min_amplitude": floors.pop("", None), "relative_amplitude": relative_amplitude,
+             "noise_factor": noise_factor, "reference_window": reference_window,
+             "settle_time": settle_time, "min_trim": min_trim,
+             "trim_rate": None if trim_rate is None else math.radians(trim_rate)}
+    thresholds = Thresholds(min_amplitudes=floors,
+                            **{name: value for name, value in given.items() if value is not None})
+    found = segment(open_flight(flight, mapping, aircraft), thresholds,
+                    axes=tuple(parse_names(controls)) if controls else None, explain=explain)
     if output:
         write_csv(found, output)
     columns = ["kind", "axis", "t_start", "t_end", "analysis_end", "amplitude", "dt_unit",
@@ -179,8 +217,9 @@ def _cutoff(text: str | None) -> float | None:
                    "analysis_end [s].")
 @click.option("--kind", type=click.Choice(["3211", "doublet", "sweep", "step"]),
               help="With --segments: only this kind of manoeuvre.")
-@click.option("--axis", type=click.Choice(CONTROLS),
-              help="With --segments: only manoeuvres on this control.")
+@click.option("--axis", metavar="CONTROL",
+              help="With --segments: only manoeuvres on this control (a flight-table column, "
+                   "e.g. theta1s).")
 @click.option("--per-segment", is_flag=True,
               help="With --segments: one row set per segment instead of one pooled fit.")
 @click.option("--lowpass", metavar="HZ|none", show_default="2 Hz",
@@ -259,7 +298,8 @@ def _chosen_segments(path: Path, table, kind: str | None, axis: str | None):
               help="Segments CSV (flightlog segment) of FLIGHT.")
 @click.option("--kind", type=click.Choice(["3211", "doublet", "sweep", "step"]),
               default="sweep", show_default=True, help="Manoeuvres to predict.")
-@click.option("--axis", type=click.Choice(CONTROLS), help="Only manoeuvres on this control.")
+@click.option("--axis", metavar="CONTROL",
+              help="Only manoeuvres on this control (a flight-table column, e.g. theta1s).")
 @click.option("--method", type=click.Choice(["rbfn", "ols"]), default="rbfn",
               show_default=True, help="Which method's derivatives to use.")
 @click.option("--plot", type=click.Path(dir_okay=False, path_type=Path),
@@ -271,6 +311,7 @@ def verify_command(flight: Path, mapping: Path | None, aircraft: str | None,
                    method: str, plot: Path | None, output: Path | None) -> None:
     """Predict the loads of FLIGHT's manoeuvres from derivatives; report Theil and R^2."""
     from flightlog.estimation import load_derivatives
+    from flightlog.schema import unit_of
     from flightlog.verification import plot_verification, verify
 
     table = open_flight(flight, mapping, aircraft)
@@ -342,6 +383,8 @@ def review_command(flight: Path, mapping: Path | None, aircraft: str | None, out
 
 def _input_spec(text: str):
     """``KIND:CONTROL[:AMPLITUDE_DEG[:UNIT_S]]`` as a manoeuvre shape, control, size, unit."""
+    from flightlog.schema import CONTROLS
+
     parts = text.split(":")
     kinds = ("3211", "doublet", "step", "sweep")
     if len(parts) < 2 or parts[0] not in kinds or parts[1] not in CONTROLS:
@@ -387,6 +430,8 @@ def _input_spec(text: str):
 def simulate_command(output: Path, speed: float, inputs: tuple[str, ...], model: str,
                      noise: float, turbulence: float, velocity: str, seed: int) -> None:
     """Fly simulated BO 105 flight-test inputs and write them as a recording."""
+    import numpy as np
+
     from flightlog.sim.flights import AMPLITUDE, fly
     from flightlog.sim.inputs import Manoeuvre
     from flightlog.sim.recording import (
@@ -431,6 +476,7 @@ def demo(output_dir: Path) -> None:
     """
     from flightlog.demo import run_demo
     from flightlog.estimation import LOWPASS
+    from flightlog.ingest import ingest_report
 
     result = run_demo(output_dir)
     ingest_report(result.flight).render(stdout)
@@ -470,6 +516,7 @@ def inspect_command(recording: Path, template: Path | None, as_json: bool) -> No
     import json
 
     from rich.markup import escape
+    from rich.table import Table
 
     from flightlog.inspect import field_summary, inspect_recording, write_map_template
 

@@ -15,7 +15,6 @@ from rich.console import Console
 from rich.table import Table
 
 from flightlog.errors import FlightLogWarning
-from flightlog.ingest import OUTPUT_FORMATS, load_flight, read_flight
 
 stdout = Console(width=None if sys.stdout.isatty() else 140)
 stderr = Console(stderr=True)
@@ -35,6 +34,8 @@ def flight_input(command):
 
 def open_flight(flight: Path, mapping: Path | None, aircraft: str | None):
     """A flight table from a .parquet/.arrow file, or from a recording ingested on the fly."""
+    from flightlog.ingest import OUTPUT_FORMATS, load_flight, read_flight
+
     if flight.suffix.lower() in OUTPUT_FORMATS:
         return load_flight(flight)
     with warnings.catch_warnings():

@@ -27,6 +27,7 @@ from flightlog.report import IngestReport
 from flightlog.timebase import GAP_FACTOR, align
 
 _EPOCH_2000_NS = 946_684_800 * 1_000_000_000
+TEXT_TABLES = (".csv", ".tsv", ".txt", ".asc", ".dat", "")  # read as CSV, layout sniffed
 DATAFLASH = (".bin", ".log")  # their units may come from the file (FMTU)
 OUTPUT_FORMATS = {".parquet": "parquet", ".arrow": "arrow", ".feather": "arrow"}
 
@@ -133,10 +134,10 @@ def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | Non
         from flightlog.readers.matlab import read_matlab
 
         return read_matlab(path, mapping)
-    if suffix in (".csv", ".txt", ""):
+    if suffix in TEXT_TABLES:
         return read_csv(path, mapping)
     raise RecordingError(f"{path}: unknown recording format {suffix!r} "
-                         "(expected .mcap, .csv, .ulg, .bin, .log or .mat)")
+                         "(expected .mcap, .csv (.tsv .txt .asc .dat), .ulg, .bin, .log or .mat)")
 
 
 def _build(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | None,
@@ -160,14 +161,14 @@ def _build(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | No
         n for n in columns if n not in schema.CANONICAL
     ]
     fields = [schema.field("time", "s", schema.CANONICAL["time"].description)]
-    arrays = [pa.array(time)]
+    arrays = [_arrow(time)]
     for name in ordered:
         canonical = schema.CANONICAL.get(name)
         unit = canonical.unit if canonical else units[name]
         description = canonical.description if canonical else f"recorded signal {name}"
         fields.append(schema.field(name, unit, description, derived.get(name)))
         values = columns[name]
-        arrays.append(pa.array(values, mask=~np.isfinite(values)))
+        arrays.append(_arrow(values))
 
     report = IngestReport(
         source=recording.path,
@@ -196,7 +197,19 @@ def _build(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | No
         metadata[schema.META_START_TIME] = {"iso": start.isoformat(),
                                             "unix_ns": recording.start_time_ns}
     encoded = {k: json.dumps(v) for k, v in metadata.items()}
-    return pa.table(arrays, schema=pa.schema(fields, metadata=encoded)), report
+    return pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=encoded)), report
+
+
+def _arrow(values: np.ndarray) -> pa.Array:
+    """A float64 column, its non-finite values null. Built from its buffers: ``pa.array``
+    would import pandas (0.3 s) to ask whether the values are a pandas object."""
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    valid = np.isfinite(values)
+    if valid.all():
+        return pa.Array.from_buffers(pa.float64(), values.size, [None, pa.py_buffer(values)],
+                                     null_count=0)
+    bitmap = pa.py_buffer(np.packbits(valid, bitorder="little"))
+    return pa.Array.from_buffers(pa.float64(), values.size, [bitmap, pa.py_buffer(values)])
 
 
 def ingest_report(table: pa.Table) -> IngestReport:
@@ -215,8 +228,8 @@ def write_flight(table: pa.Table, path: str | Path) -> Path:
     if not path.parent.exists():
         raise RecordingError(f"{path}: folder {path.parent} does not exist")
     with atomic_output(path) as temporary:
-        if kind == "parquet":
-            pq.write_table(table, temporary)
+        if kind == "parquet":  # no dictionaries: float samples rarely repeat (8x faster)
+            pq.write_table(table, temporary, use_dictionary=False)
         else:
             feather.write_feather(table, temporary, compression="uncompressed")
     return path

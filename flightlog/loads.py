@@ -87,7 +87,7 @@ def euler_moments(omega: np.ndarray, omega_dot: np.ndarray, inertia: np.ndarray)
     numpy.ndarray, shape (n, 3)
         L, M, N. [N m]
     """
-    return omega_dot @ inertia.T + np.cross(omega, omega @ inertia.T)
+    return omega_dot @ inertia.T + cross(omega, omega @ inertia.T)
 
 
 def specific_force_at_cg(measured: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray,
@@ -109,7 +109,14 @@ def specific_force_at_cg(measured: np.ndarray, omega: np.ndarray, omega_dot: np.
         Specific force at the CG. [m/s^2]
     """
     r = np.broadcast_to(position, measured.shape)
-    return measured - np.cross(omega_dot, r) - np.cross(omega, np.cross(omega, r))
+    return measured - cross(omega_dot, r) - cross(omega, cross(omega, r))
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of two (n, 3) arrays: ``np.cross``, written out by component
+    (``np.cross`` takes 10 times as long on 180 000 rows)."""
+    (a1, a2, a3), (b1, b2, b3) = np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0)
+    return np.stack([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1], axis=-1)
 
 
 def compute_loads(columns: dict[str, np.ndarray], rate: float, aircraft: Aircraft,

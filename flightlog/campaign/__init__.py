@@ -6,6 +6,13 @@ manifest; :mod:`flightlog.campaign.schedule` fits each derivative as a function 
 condition across the campaign.
 """
 
-from flightlog.campaign.batch import batch
-
 __all__ = ["batch"]
+
+
+def __getattr__(name: str):
+    # Dask, the estimator and pandas load on first use, not with the CLI's command list
+    if name == "batch":
+        from flightlog.campaign.batch import batch
+
+        return batch
+    raise AttributeError(f"module 'flightlog.campaign' has no attribute {name!r}")
