@@ -162,8 +162,10 @@ def test_conditioning_removes_a_correlated_secondary_input():
      "non-finite"),
     (lambda: spectra.frequency_response(np.ones(1000), np.ones(1000), RATE,
                                         np.array([1.0, 400.0])), "Nyquist"),
-    (lambda: spectra.frequency_response(np.ones(1000), np.ones(1000), RATE, GRID, [20.0]),
-     "does not fit a record"),
+    (lambda: spectra.frequency_response(np.sin(np.arange(1000.0)), np.ones(1000), RATE, GRID,
+                                        [20.0]), "does not fit a record"),
+    (lambda: spectra.frequency_response(np.vstack([np.sin(np.arange(1000.0)), np.ones(1000)]),
+                                        np.ones(1000), RATE, GRID), "input row 1 does not move"),
     (lambda: spectra.log_grid(2.0, 1.0), "0 < min < max"),
 ])
 def test_invalid_inputs(call, match):

@@ -297,8 +297,8 @@ def frequency_responses(inputs: np.ndarray, outputs: np.ndarray, rate: float,
     Raises
     ------
     SpectralError
-        Signals of different lengths, non-finite samples, a grid outside (0, Nyquist), or
-        windows that do not fit the record.
+        Signals of different lengths, non-finite samples, an input that does not move, a
+        grid outside (0, Nyquist), or windows that do not fit the record.
     """
     inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
     outputs = np.atleast_2d(np.asarray(outputs, dtype=float))
@@ -311,6 +311,10 @@ def frequency_responses(inputs: np.ndarray, outputs: np.ndarray, rate: float,
     if frequency.min() <= 0.0 or frequency.max() >= np.pi * rate:
         raise SpectralError(f"grid {frequency.min():.3g}-{frequency.max():.3g} rad/s must lie "
                             f"inside (0, {np.pi * rate:.4g}) rad/s, the Nyquist range")
+    still = np.flatnonzero(np.ptp(inputs, axis=1) == 0.0)
+    if still.size:
+        raise SpectralError(f"input row {still[0]} does not move: nothing to condition on or "
+                            "respond to")
     duration = inputs.shape[1] / rate
     windows = window_lengths(duration, frequency.min()) if windows is None else \
         np.asarray(windows, dtype=float)

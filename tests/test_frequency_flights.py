@@ -1,0 +1,104 @@
+"""Frequency responses of simulated BO 105 sweep flights against the exact bare airframe,
+and the two commands."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from flightlog.frequency import bo105, cost
+from flightlog.frequency.cli import frequency_response_command, handling_qualities_command
+from flightlog.frequency.response import (
+    COLUMNS,
+    complex_response,
+    frequency_response_frame,
+    read_response,
+)
+from flightlog.schema import CONTROLS
+
+# measured J, conditioned on the other three controls and not
+MEASURED = {"theta0": (64.4, 3182.0), "theta1s": (3.5, 12.5), "theta1c": (51.7, 34.6),
+            "theta0tr": (7.4, 21.8)}
+
+
+@pytest.fixture(scope="module")
+def flights():
+    return {control: bo105.sweep_flight(control) for control in CONTROLS}
+
+
+def _cost(frame: pd.DataFrame, exact) -> float:
+    return cost.tischler_cost(frame["frequency_rad_s"].to_numpy(), complex_response(frame),
+                              frame["coherence"].to_numpy(), exact)
+
+
+@pytest.mark.parametrize("control", CONTROLS)
+def test_on_axis_responses_against_the_exact(flights, control):
+    table, model = flights[control]
+    output = bo105.ON_AXIS[control]
+    exact = bo105.exact_response(model, control, output)
+    others = [c for c in CONTROLS if c != control]
+    conditioned = frequency_response_frame(table, control, [output], condition=others,
+                                           band=(0.3, 12.0))
+    single = frequency_response_frame(table, control, [output], band=(0.3, 12.0))
+    assert conditioned["conditioned"].all() and not single["conditioned"].any()
+    measured_conditioned, measured_single = MEASURED[control]
+    j_conditioned, j_single = _cost(conditioned, exact), _cost(single, exact)
+    assert j_conditioned == pytest.approx(measured_conditioned, rel=0.3)
+    assert j_single == pytest.approx(measured_single, rel=0.3)
+    # pitch and yaw are close fits (J <= 50) only once conditioned; heave and roll within
+    # the acceptable 100, heave's bias without conditioning over 3000
+    assert j_conditioned <= (50.0 if control in ("theta1s", "theta0tr") else 100.0)
+
+
+def test_commands_write_response_and_metrics(flights, tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table, _ = flights["theta1s"]
+    flight = tmp_path / "sweep.parquet"
+    pq.write_table(pa.Table.from_pandas(table, preserve_index=False), flight)
+    segments = tmp_path / "segments.csv"
+    pd.DataFrame([{"kind": "sweep", "axis": "theta1s", "t_start": 4.0, "t_end": 95.0,
+                   "analysis_end": 99.0, "f_min": 0.3, "f_max": 12.0}]).to_csv(segments,
+                                                                                index=False)
+    response, plot = tmp_path / "response.csv", tmp_path / "bode.png"
+    runner = CliRunner()
+    result = runner.invoke(frequency_response_command, [
+        str(flight), "--input", "theta1s", "--outputs", "q,theta", "--condition",
+        "theta1c,theta0,theta0tr", "--segments", str(segments), "-o", str(response),
+        "--plot", str(plot)])
+    assert result.exit_code == 0, result.output
+    assert "theta1s->q [1/s]" in result.output and "theta1s->theta [1]" in result.output
+    frame = read_response(response)
+    assert list(frame.columns) == COLUMNS
+    assert frame.attrs["ratio_units"] == {"theta1s->q": "1/s", "theta1s->theta": "1"}
+    assert len(frame) == 200 and frame["conditioned"].all()
+    assert plot.read_bytes()[:4] == b"\x89PNG"
+    metrics = tmp_path / "hq.csv"
+    result = runner.invoke(handling_qualities_command, [
+        str(response), "--output", "theta", "-o", str(metrics)])
+    assert result.exit_code == 0, result.output
+    written = pd.read_csv(metrics)
+    assert {"omega_180", "bandwidth", "phase_delay", "note"} <= set(written.columns)
+    rate = runner.invoke(handling_qualities_command, [str(response), "--output", "q",
+                                                      "--rate"])
+    assert rate.exit_code == 0, rate.output
+    assert np.isfinite(written["bandwidth_phase"].iloc[0])
+
+
+def test_missing_column_and_segment_are_one_line_errors(flights, tmp_path):
+    from flightlog.errors import FlightLogError
+
+    table, _ = flights["theta1s"]
+    with pytest.raises(FlightLogError, match="no column rr"):
+        frequency_response_frame(table, "theta1s", ["rr"])
+    segments = pd.DataFrame([{"kind": "3211", "axis": "theta1s", "t_start": 0.0,
+                              "t_end": 5.0, "analysis_end": 9.0}])
+    with pytest.raises(FlightLogError, match="no sweep segment on theta1s"):
+        frequency_response_frame(table, "theta1s", ["q"], segments=segments)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    with pytest.raises(FlightLogError, match="bad.csv: frequency-response file lacks column"):
+        read_response(bad)
