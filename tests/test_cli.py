@@ -10,9 +10,9 @@ import sys
 import time
 
 import pytest
-from recordings import channel_map_text, write_recording
 
 from flightlog.cli import main
+from tools.recordings import channel_map_text, write_recording
 
 
 @pytest.fixture()

@@ -6,7 +6,8 @@ file, never anything else, within a time bound; and every message that is still 
 recovered (exactly those, where chunk CRCs tell), with the losses reported. In a file with a data
 section CRC no damage goes unreported.
 
-The cases are derandomized, so CI runs the same ones every time; ``tools/fuzz.py`` runs many more.
+The cases are derandomized, so CI runs the same ones every time; ``python -m tools.fuzz`` runs
+many more.
 """
 
 from __future__ import annotations
@@ -18,9 +19,10 @@ import time
 from pathlib import Path
 
 import pytest
-from corruption import ACCEPTED, CSV_KINDS, KINDS, check_csv_case, check_mcap_case, corpus
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+from tools.corruption import ACCEPTED, CSV_KINDS, KINDS, check_csv_case, check_mcap_case, corpus
 
 _FOLDER = tempfile.mkdtemp(prefix="flightlog-fuzz-")
 atexit.register(shutil.rmtree, _FOLDER, ignore_errors=True)

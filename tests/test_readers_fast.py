@@ -13,12 +13,10 @@ import lz4.frame
 import numpy as np
 import pyarrow as pa
 import pytest
-from corruption import UNGUARDED, layout, unguarded_byte, with_data_crc
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from mcap.writer import Writer
 from mcap_ros2._dynamic import serialize_dynamic
-from recordings import channel_map_text, write_recording
 
 from flightlog import (
     ChannelMapError,
@@ -32,6 +30,8 @@ from flightlog.readers import mcap_fast
 from flightlog.readers.cdr_columns import CdrColumns
 from flightlog.readers.mcap_reader import read_mcap
 from flightlog.readers.payload_columns import JsonColumns, NotFast
+from tools.corruption import UNGUARDED, layout, unguarded_byte, with_data_crc
+from tools.recordings import channel_map_text, write_recording
 
 LAYOUTS = [
     (encoding, compression, chunked, summary, data_crc)

@@ -8,16 +8,6 @@ import warnings
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from recordings import (
-    PUBLISH_LAG,
-    STAMP_LEAD,
-    START_NS,
-    TOPICS,
-    channel_map_text,
-    max_second_derivative,
-    truth,
-    write_recording,
-)
 
 from flightlog import (
     ChannelMapError,
@@ -28,6 +18,16 @@ from flightlog import (
     read_flight,
 )
 from flightlog.schema import table_metadata, unit_of
+from tools.recordings import (
+    PUBLISH_LAG,
+    STAMP_LEAD,
+    START_NS,
+    TOPICS,
+    channel_map_text,
+    max_second_derivative,
+    truth,
+    write_recording,
+)
 
 LAYOUTS = [
     (encoding, compression, chunked, summary)

@@ -9,8 +9,6 @@ import warnings
 from pathlib import Path
 
 import pytest
-from corruption import UNGUARDED, layout, unguarded_byte, with_data_crc
-from recordings import START_NS, channel_map_text, write_recording
 
 from flightlog import (
     DataLossWarning,
@@ -25,6 +23,8 @@ from flightlog.readers import mcap_fast
 from flightlog.readers.mcap_inflate import Unreadable, inflate
 from flightlog.readers.mcap_reader import read_mcap
 from flightlog.readers.payload_columns import NotFast
+from tools.corruption import UNGUARDED, layout, unguarded_byte, with_data_crc
+from tools.recordings import START_NS, channel_map_text, write_recording
 
 TOPIC = {1: "/ahrs/rates", 2: "/ahrs/attitude", 3: "/imu/accel"}
 

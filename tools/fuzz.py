@@ -1,9 +1,9 @@
 """The long fuzzing run of the readers: many mutated recordings, each read in a worker process
 with a time limit, and the outcomes counted.
 
-    python tools/fuzz.py --cases 10000 [--workers 2] [--seed 0] [--timeout 10]
+    python -m tools.fuzz --cases 10000 [--workers 2] [--seed 0] [--timeout 10]
 
-Cases are spread over the MCAP layouts of ``tests/corruption.py`` (json, protobuf, ros2; zstd,
+Cases are spread over the MCAP layouts of ``tools/corruption.py`` (json, protobuf, ros2; zstd,
 lz4, uncompressed chunks and unchunked; with and without summary; each with and without a data
 section CRC) and every mutation kind, with a share of mutated CSV files. Printed: outcomes
 (table / FlightLogError / other exception / hang, and failures of the message count check), per
@@ -25,9 +25,7 @@ import time
 from collections import Counter, defaultdict
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-
-from corruption import (
+from tools.corruption import (
     ACCEPTED,
     CSV_KINDS,
     KINDS,

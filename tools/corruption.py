@@ -1,7 +1,7 @@
 """Damage done to valid recordings, and what of them is still intact afterwards.
 
-:func:`layout` walks a valid MCAP file written by ``recordings.write_recording`` and notes where
-each chunk (or, unchunked, each message record) lies and which messages it holds per channel.
+:func:`layout` walks a valid MCAP file written by ``tools.recordings.write_recording`` and notes
+where each chunk (or, unchunked, each message record) lies and which messages it holds per channel.
 A :class:`Mutation` edits the bytes (truncation, overwrite, bit flip, insertion, deletion, a
 declared length made huge) and knows where every original byte went, so :meth:`Mutation.intact`
 counts, per channel, the messages that are still readable in principle:
@@ -414,7 +414,7 @@ DURATION = 0.5  # [s] 175 messages: 25 on /ahrs/attitude, 50 on /ahrs/rates, 100
 
 def corpus(folder: Path) -> Corpus:
     """Every layout in every encoding, each also with a data CRC (named ``...-datacrc``)."""
-    from recordings import write_recording
+    from tools.recordings import write_recording
 
     files, maps, layouts = {}, {}, {}
     for encoding in ("json", "protobuf", "ros2"):
