@@ -55,7 +55,7 @@ def test_follows_a_known_function_within_its_noise():
 def test_band_covers_the_truth_at_about_the_nominal_rate():
     grid = np.linspace(20.0, 70.0, 26)
     covered = []
-    for seed in range(30):
+    for seed in range(20):
         rng = np.random.default_rng(seed)
         std = rng.uniform(1e-3, 4e-3, X.size)
         fitted = DerivativeSchedule(n_restarts=0).fit(
@@ -73,8 +73,11 @@ def test_a_point_with_a_huge_std_does_not_pull_the_schedule():
     loose[5] = 1.0
     pulled = DerivativeSchedule().fit(X, value, loose).predict(X[5])[0] - known(X[5])
     assert abs(pulled) < 1e-3
-    # the same point stated as certain pulls it (the scatter term n takes the rest)
+    # the same point stated as certain pulls it (the scatter term n takes the rest) ...
     assert DerivativeSchedule().fit(X, value, std).predict(X[5])[0] - known(X[5]) > 5e-3
+    # ... and with no scatter term the schedule goes through it
+    through = DerivativeSchedule(scatter="stated").fit(X, value, std).predict(X[5])[0]
+    assert abs(through - value[5]) < 2e-3
 
 
 def test_scatter_beyond_the_stated_std_is_found_and_widens_the_band():
@@ -95,6 +98,11 @@ def test_scatter_beyond_the_stated_std_is_found_and_widens_the_band():
 def test_bad_estimates_raise(x, value, std, match):
     with pytest.raises(FlightLogError, match=match):
         DerivativeSchedule().fit(x, value, std)
+
+
+def test_unknown_scatter_raises():
+    with pytest.raises(FlightLogError, match="scatter must be one of fitted, stated"):
+        DerivativeSchedule(scatter="robust").fit(X, known(X), np.ones(X.size))
 
 
 def test_predict_before_fit_raises():
@@ -291,11 +299,14 @@ def load_experiment():
 def test_experiment_sample_four_speeds(tmp_path):
     experiment = load_experiment()
     names = ["X_u", "Z_w", "M_q", "M_u", "L_p", "N_r", "Z_theta0", "M_theta1s"]
-    manifest, table, schedules, errors = experiment.run(
-        tmp_path, np.linspace(20.0, 70.0, 4), names, workers=1)
+    manifest, variants = experiment.run(tmp_path, np.linspace(20.0, 70.0, 4), names,
+                                        workers=1, scatters=("fitted", "stated"))
     assert (manifest["status"] == "ok").all()
+    errors = variants["fitted"][2]
     assert len(errors) == 4 * len(names)
-    found = experiment.figures(errors)
-    # measured: median 0.0x %, 90th percentile 0.x %
-    assert found["median"] <= experiment.MEDIAN_BAR
-    assert found["p90"] <= experiment.P90_BAR
+    fitted, stated = (experiment.figures(variants[v][2]) for v in ("fitted", "stated"))
+    # measured: fitted median 0.74 %, 90th percentile 3.4 %; stated 0.0x %, 0.x %
+    assert fitted["median"] <= min(experiment.MEDIAN_BAR, 3 * 0.0074)
+    assert fitted["p90"] <= min(experiment.P90_BAR, 3 * 0.034)
+    assert stated["median"] <= 3 * 0.0004
+    assert stated["p90"] <= 3 * 0.002

@@ -26,8 +26,15 @@ CONDITIONS = ("V", "u", "altitude", "mass")  # flightlog.campaign.schedule.CONDI
 @click.option("--method", type=click.Choice(["rbfn", "ols"]), default="rbfn",
               show_default=True, help="Which estimates the schedules go through.")
 @click.option("--per-segment", is_flag=True,
-              help="One point per segment's estimate (batch --per-segment) instead of one "
-                   "per flight (all its chosen segments together).")
+              help="One point per segment's estimate (batch writes them unless "
+                   "--pooled-only) instead of one per flight (all its chosen segments "
+                   "together).")
+@click.option("--scatter", type=click.Choice(["fitted", "stated"]), default="fitted",
+              show_default=True,
+              help="fitted: a scatter between flights beyond the estimates' std is fitted "
+                   "with the other hyperparameters (estimates that disagree are smoothed "
+                   "over); stated: each estimate's std is its whole uncertainty (the "
+                   "schedule bends through the estimates).")
 @click.option("--grid", "grid_points", type=click.IntRange(2), default=101, show_default=True,
               help="Schedule points between the lowest and highest condition (the flown "
                    "conditions are added).")
@@ -38,16 +45,16 @@ CONDITIONS = ("V", "u", "altitude", "mass")  # flightlog.campaign.schedule.CONDI
 @click.option("--review", type=click.Path(dir_okay=False, path_type=Path),
               help="Rerun recording (.rrd) of the same, on a timeline of the condition.")
 def schedule_command(campaign: Path, output: Path, against: str, names: str | None,
-                     method: str, per_segment: bool, grid_points: int, plot: Path | None,
-                     review: Path | None) -> None:
+                     method: str, per_segment: bool, scatter: str, grid_points: int,
+                     plot: Path | None, review: Path | None) -> None:
     """Schedule each derivative of CAMPAIGN (written by flightlog batch) against a flight
     condition.
 
     The schedule is a Gaussian process through the estimates, each weighted by its own
     variance (std^2), with a squared-exponential kernel and a white scatter term on the
     condition scaled to 0..1; its amplitude, length scale (its smoothness) and scatter are
-    chosen by maximum marginal likelihood. The band is the posterior 95 % interval of the
-    schedule.
+    chosen by maximum marginal likelihood (with --scatter stated, no scatter term). The band
+    is the posterior 95 % interval of the schedule.
     """
     from rich.markup import escape
 
@@ -70,7 +77,7 @@ def schedule_command(campaign: Path, output: Path, against: str, names: str | No
             raise FlightLogError(f"{path}: folder {path.parent} does not exist")
     table, schedules = schedule_campaign(campaign, against=against, names=parse_names(names),
                                          method=method, per_segment=per_segment,
-                                         grid_points=grid_points)
+                                         scatter=scatter, grid_points=grid_points)
     overview = summary(table, schedules)
     written = [write_csv(table, output)]
     if plot is not None:

@@ -18,7 +18,8 @@ moves), ``l`` (over what range of ``x`` it bends: its smoothness) and ``n`` (sca
 flights beyond their stated ``std``) are chosen by maximum marginal likelihood (scikit-learn's
 ``GaussianProcessRegressor``). The schedule is the posterior mean, its band the posterior 95 %
 interval of the function (``n`` left out: the band is where the schedule lies, not where the
-next estimate will).
+next estimate will). With ``scatter="stated"`` there is no ``n``: the estimates' own std is
+taken as their whole uncertainty.
 
 References
 ----------
@@ -47,6 +48,7 @@ from flightlog.errors import FlightLogError
 CONDITIONS = {"V": "m/s", "u": "m/s", "altitude": "m", "mass": "kg"}
 DESCRIPTIONS = {"V": "speed", "u": "body x velocity", "altitude": "altitude", "mass": "mass"}
 METHODS = ("rbfn", "ols")
+SCATTER = ("fitted", "stated")
 LEVEL = 0.95
 #: Columns of the schedule table (the CSV): ``kind`` is estimate, schedule or truth;
 #: ``x`` is in ``against_unit``, ``value``, ``std``, ``lower``, ``upper`` in ``unit``.
@@ -70,6 +72,11 @@ class DerivativeSchedule:
         Restarts of the marginal-likelihood optimiser from random hyperparameters.
     random_state : int
         Seed of those restarts.
+    scatter : {"fitted", "stated"}
+        ``"fitted"``: the scatter ``n`` between estimates beyond their stated std is a
+        hyperparameter like the others, so estimates that disagree by more than their std
+        are smoothed over; ``"stated"``: no such term (``n = 0``), each estimate's own std
+        is taken as its whole uncertainty and the schedule bends through the estimates.
 
     Attributes
     ----------
@@ -84,10 +91,12 @@ class DerivativeSchedule:
         Scatter between estimates beyond their own std (``n``). [value unit]
     """
 
-    def __init__(self, *, level: float = LEVEL, n_restarts: int = 3, random_state: int = 0):
+    def __init__(self, *, level: float = LEVEL, n_restarts: int = 3, random_state: int = 0,
+                 scatter: str = "fitted"):
         self.level = level
         self.n_restarts = n_restarts
         self.random_state = random_state
+        self.scatter = scatter
 
     def fit(self, x: np.ndarray, value: np.ndarray, std: np.ndarray) -> DerivativeSchedule:
         """Fit the schedule through estimates ``value`` +- ``std`` at flight conditions ``x``.
@@ -99,6 +108,9 @@ class DerivativeSchedule:
         FlightLogError
             Fewer than two distinct finite ``x``, or arrays of different lengths.
         """
+        if self.scatter not in SCATTER:
+            raise FlightLogError(f"schedule: scatter must be one of {', '.join(SCATTER)}, "
+                                 f"not {self.scatter!r}")
         x, value, std = (np.asarray(a, dtype=float).ravel() for a in (x, value, std))
         if not x.size == value.size == std.size:
             raise FlightLogError(f"schedule: {x.size} conditions, {value.size} values and "
@@ -114,7 +126,8 @@ class DerivativeSchedule:
         spread = float(np.std(value))
         self.y_scale_ = spread if spread > 0 else max(float(np.abs(value).max()), 1.0)
         kernel = (ConstantKernel(1.0, (1e-4, 1e4)) * RBF(0.3, (0.05, 100.0))
-                  + WhiteKernel(1e-4, (1e-10, 1.0)))
+                  + (WhiteKernel(1e-4, (1e-10, 1.0)) if self.scatter == "fitted"
+                     else WhiteKernel(0.0, "fixed")))
         # a tiny jitter keeps the matrix positive definite where std is zero
         alpha = (std / self.y_scale_) ** 2 + 1e-10
         self.gp_ = GaussianProcessRegressor(kernel, alpha=alpha,
@@ -236,9 +249,10 @@ def schedule_points(derivatives: pd.DataFrame, *, against: str = "V",
     return points.reset_index(drop=True)
 
 
-def fit_schedules(points: pd.DataFrame, random_state: int = 0
+def fit_schedules(points: pd.DataFrame, *, scatter: str = "fitted", random_state: int = 0
                   ) -> dict[str, DerivativeSchedule]:
-    """A :class:`DerivativeSchedule` per derivative of ``points`` (:func:`schedule_points`).
+    """A :class:`DerivativeSchedule` per derivative of ``points`` (:func:`schedule_points`);
+    ``scatter`` as there.
 
     Raises
     ------
@@ -248,7 +262,7 @@ def fit_schedules(points: pd.DataFrame, random_state: int = 0
     schedules = {}
     for name, group in points.groupby("derivative", sort=False):
         try:
-            schedules[name] = DerivativeSchedule(random_state=random_state).fit(
+            schedules[name] = DerivativeSchedule(scatter=scatter, random_state=random_state).fit(
                 group["x"], group["value"], group["std"])
         except FlightLogError as exc:
             raise FlightLogError(f"{points.attrs.get('path', 'derivatives')}: {name}: "
@@ -322,8 +336,9 @@ def schedule_table(points: pd.DataFrame, schedules: dict[str, DerivativeSchedule
 
 def schedule_campaign(campaign: str | Path, *, against: str = "V",
                       names: Sequence[str] | None = None, method: str = "rbfn",
-                      per_segment: bool = False, grid_points: int = GRID_POINTS,
-                      random_state: int = 0) -> tuple[pd.DataFrame, dict[str, DerivativeSchedule]]:
+                      per_segment: bool = False, scatter: str = "fitted",
+                      grid_points: int = GRID_POINTS, random_state: int = 0
+                      ) -> tuple[pd.DataFrame, dict[str, DerivativeSchedule]]:
     """Schedules of a campaign's derivatives against a flight condition, with truth if known.
 
     What ``flightlog schedule`` does before writing: :func:`read_campaign`,
@@ -332,7 +347,7 @@ def schedule_campaign(campaign: str | Path, *, against: str = "V",
     """
     points = schedule_points(read_campaign(campaign), against=against, names=names,
                              method=method, per_segment=per_segment)
-    schedules = fit_schedules(points, random_state=random_state)
+    schedules = fit_schedules(points, scatter=scatter, random_state=random_state)
     truth = campaign_truth(points, base=Path(campaign).parent)
     return schedule_table(points, schedules, truth, grid_points), schedules
 
