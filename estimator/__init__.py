@@ -4,6 +4,8 @@
 - :func:`delta_derivatives` -- delta method (Eq. 3, steps 1-7) with block-bootstrap
   uncertainty and identifiability flags.
 - :func:`equation_error` -- OLS baseline with standard errors.
+- :func:`output_error` -- output-error maximum likelihood of a linear
+  :class:`StateSpaceModel`, with Cramér-Rao bounds corrected for coloured residuals.
 - :func:`lowpass` -- zero-phase low-pass of inputs and outputs alike, against input noise.
 - :func:`trim_sweep_derivative` -- finite differences along trim sweeps.
 - :func:`error_norm`, :func:`theil_inequality`, :func:`r2_score` -- error measures.
@@ -14,20 +16,26 @@ from estimator.equation_error import equation_error
 from estimator.finite_difference import trim_sweep_derivative
 from estimator.identifiability import Identifiability, assess_identifiability
 from estimator.metrics import error_norm, r2_score, theil_inequality
+from estimator.output_error import ConvergenceError, OutputErrorResult, output_error
 from estimator.prefilter import lowpass
 from estimator.rbfn import RBFN
 from estimator.result import DerivativeTable
+from estimator.state_space import StateSpaceModel
 
 __all__ = [
     "PAPER_DELTAS",
     "RBFN",
+    "ConvergenceError",
     "DerivativeTable",
     "Identifiability",
+    "OutputErrorResult",
+    "StateSpaceModel",
     "assess_identifiability",
     "delta_derivatives",
     "equation_error",
     "error_norm",
     "lowpass",
+    "output_error",
     "r2_score",
     "resolve_deltas",
     "theil_inequality",

@@ -1,0 +1,372 @@
+"""Output-error maximum likelihood for linear state-space models, with Cramér-Rao bounds.
+
+The parameters minimise the negative log-likelihood of the measured outputs given the inputs,
+with the measurement noise Gaussian, white and of unknown covariance R [1, ch. 4]:
+
+.. math::
+
+    L(\\theta, R) = \\tfrac12 \\sum_k v_k^T R^{-1} v_k + \\tfrac{N}{2} \\ln\\det R,
+    \\qquad v_k = z_k - y_k(\\theta).
+
+R is estimated by relaxation: for fixed parameters its optimum is the residual covariance,
+``R = sum v v^T / N`` (in full: the errors of outputs computed from the same sensors, such as
+forces from accelerations, are correlated); for fixed R the parameters take a
+Levenberg-Marquardt step on the first term, in parameters scaled by the square roots of the
+information matrix's diagonal, with the Marquardt factor raised until the cost falls (step
+control) [1, sec. 4.11-4.13]. It stops when a step lowers the cost by less than ``tolerance``
+of itself. The initial state of each record is estimated with the parameters.
+
+At the optimum the Cramér-Rao bound is the inverse of the information matrix
+``M = sum_k S_k^T R^{-1} S_k`` (``S_k = dy_k/dtheta``); its square roots are the standard
+deviations for white residuals. Flight-test residuals are coloured (unmodelled dynamics,
+filtered or interpolated sensors), which makes that bound optimistic by a factor of 2-5
+[2, sec. 6.8]. ``residuals="coloured"`` (the default) uses the covariance of Morelli and Klein
+[3] instead, from the residuals' own auto- and cross-correlation ``R_vv``:
+
+.. math::
+
+    \\operatorname{cov}\\hat\\theta = M^{-1} \\Big[\\sum_i\\sum_j S_i^T R^{-1}
+    R_{vv}(i - j)\\, R^{-1} S_j\\Big] M^{-1},
+
+with ``R_vv`` truncated at the lag L where the residuals' autocorrelation has died out
+(``estimator.uncertainty.block_length``) under Bartlett weights ``1 - |k| / (L + 1)``, which
+keep it positive semi-definite; the double sum is a convolution, computed by FFT.
+
+References
+----------
+.. [1] Jategaonkar, R. V., *Flight Vehicle System Identification*, 2nd ed., AIAA 2015, ch. 4.
+.. [2] Klein, V., Morelli, E. A., *Aircraft System Identification*, AIAA 2006, secs. 6.8, 9.
+.. [3] Morelli, E. A., Klein, V., Accuracy of aerodynamic model parameters estimated from
+   flight test data, *J. Guidance, Control, and Dynamics* 20 (1997) 74-80.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.fft
+import scipy.linalg
+import scipy.stats
+
+from estimator.result import DerivativeTable
+from estimator.state_space import StateSpaceModel, response
+from estimator.uncertainty import block_length
+
+RESIDUALS = ("coloured", "white")
+#: Pairs of parameters correlated above this are named in the result. [-]
+CORRELATION_FLAG = 0.9
+#: Marquardt factor at the start and the bounds of its range. [-]
+MARQUARDT = (1e-3, 1e-9, 1e8)
+
+
+class ConvergenceError(ValueError):
+    """The iteration did not reach the optimum (no step lowers the cost, or too many steps)."""
+
+
+@dataclass(frozen=True)
+class OutputErrorResult:
+    """What the fit found and how, like ``scipy.optimize.OptimizeResult``.
+
+    Attributes
+    ----------
+    parameters : tuple of str
+    value : numpy.ndarray
+        Estimates. [parameter units]
+    std : numpy.ndarray
+        Standard deviations: the Cramér-Rao bound, corrected for coloured residuals where
+        ``residuals="coloured"``. [same]
+    std_white : numpy.ndarray
+        The Cramér-Rao bound for white residuals, ``sqrt(diag M^-1)``. [same]
+    ci_low, ci_high : numpy.ndarray
+        Normal interval ``value -+ z std`` at ``confidence_level``. [same]
+    correlation : numpy.ndarray
+        Correlation matrix of the estimates (from the bound in ``std``). [-]
+    insensitivity : numpy.ndarray
+        ``1 / sqrt(M_jj)``: the standard deviation the parameter would have if all others
+        were known [1, sec. 4.17]. [same]
+    correlated : list of (str, str, float)
+        Pairs correlated above ``CORRELATION_FLAG`` (0.9), strongest first.
+    x0 : numpy.ndarray, shape (n_records, nx)
+        Estimated initial state of each record. [SI]
+    noise_covariance : numpy.ndarray, shape (ny, ny)
+        R. [output units^2]
+    fits : list of numpy.ndarray
+        Model outputs of each record at the estimate, (n, ny).
+    residual_lags : list of int
+        Lags L of the coloured-residual correction, per record. [samples]
+    iterations : int
+    cost : float
+        ``(1/2) ln det R``, per sample the likelihood's R-dependent part, at the estimate.
+    history : list of float
+        ``cost`` after each iteration, the start first.
+    converged : bool
+    message : str
+    confidence_level : float
+    """
+
+    parameters: tuple[str, ...]
+    value: np.ndarray
+    std: np.ndarray
+    std_white: np.ndarray
+    ci_low: np.ndarray
+    ci_high: np.ndarray
+    correlation: np.ndarray
+    insensitivity: np.ndarray
+    correlated: list[tuple[str, str, float]]
+    x0: np.ndarray
+    noise_covariance: np.ndarray
+    fits: list[np.ndarray] = field(repr=False)
+    residual_lags: list[int]
+    iterations: int
+    cost: float
+    history: list[float]
+    converged: bool
+    message: str
+    confidence_level: float
+
+    def derivative_table(self, rows: Mapping[str, tuple[str, str]],
+                         output_scale: Mapping[str, float] | None = None,
+                         method: str = "oem") -> DerivativeTable:
+        """The derivatives among the parameters, as the other estimators report them.
+
+        Parameters
+        ----------
+        rows : mapping of str to (str, str)
+            Parameter name -> (output, input) of the derivative it is, in table order.
+        output_scale : mapping of str to float, optional
+            Factor per output applied to every number (default 1). [-]
+        method : str
+            Name in the table's ``method`` column.
+        """
+        index = [self.parameters.index(name) for name in rows]
+        outputs = tuple(o for o, _ in rows.values())
+        scale = np.array([1.0 if output_scale is None else output_scale.get(o, 1.0)
+                          for o in outputs])
+        value = self.value[index] * scale
+        notes, identifiable = [], []
+        for name in rows:
+            partners = [f"{b if a == name else a} ({r:+.2f})" for a, b, r in self.correlated
+                        if name in (a, b)]
+            notes.append(f"correlated with {', '.join(partners)}" if partners else "")
+            identifiable.append(bool(np.isfinite(self.std[self.parameters.index(name)])))
+        nan = np.full(len(index), np.nan)
+        return DerivativeTable(
+            output=outputs, input=tuple(i for _, i in rows.values()), value=value,
+            std=self.std[index] * np.abs(scale), ci_low=self.ci_low[index] * scale,
+            ci_high=self.ci_high[index] * scale, method=method,
+            identifiable=np.array(identifiable), note=tuple(notes), at_trim=value,
+            median=nan, trace_std=nan, confidence_level=self.confidence_level)
+
+
+def output_error(
+    model: StateSpaceModel,
+    records: Sequence[tuple[np.ndarray, np.ndarray]],
+    theta0: np.ndarray,
+    dt: float,
+    *,
+    max_iterations: int = 50,
+    tolerance: float = 1e-7,
+    confidence_level: float = 0.95,
+    residuals: str = "coloured",
+    between: str | Sequence[str] = "held",
+) -> OutputErrorResult:
+    """Fit the free parameters of ``model`` to records of inputs and measured outputs.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+    records : sequence of (inputs, outputs)
+        Each record's inputs (n, nu) and measured outputs (n, ny), sampled every ``dt``;
+        one parameter set for all, an initial state for each. [SI]
+    theta0 : numpy.ndarray, shape (n_parameters,)
+        Start values (e.g. equation-error least squares).
+    dt : float
+        Sample interval. [s]
+    max_iterations : int
+    tolerance : float
+        Relative cost decrease of a step below which the fit has converged. [-]
+    confidence_level : float
+        Two-sided coverage of the interval. [-]
+    residuals : {"coloured", "white"}
+        Standard deviations with the coloured-residual correction (module docstring) or the
+        Cramér-Rao bound alone.
+    between : {"held", "linear"} or sequence of them, one per input
+        The inputs between samples (:func:`estimator.state_space.response`).
+
+    Raises
+    ------
+    ConvergenceError
+        The start gives a non-finite response, or no optimum within ``max_iterations``.
+    ValueError
+        Records or start values that do not match the model.
+    """
+    if residuals not in RESIDUALS:
+        raise ValueError(f"residuals must be one of {RESIDUALS}, got {residuals!r}")
+    nx, ny, n_par = len(model.states), len(model.outputs), len(model.parameters)
+    theta = np.asarray(theta0, dtype=float).copy()
+    if theta.shape != (n_par,):
+        raise ValueError(f"{n_par} start values needed, got {theta.size}")
+    records = [(np.asarray(u, dtype=float), np.asarray(z, dtype=float)) for u, z in records]
+    for u, z in records:
+        if u.shape[1:] != (len(model.inputs),) or z.shape != (len(u), ny):
+            raise ValueError(f"a record needs inputs (n, {len(model.inputs)}) and outputs "
+                             f"(n, {ny}); got {u.shape} and {z.shape}")
+    n_total = sum(len(u) for u, _ in records)
+    x0 = np.array([_initial_state(model, theta, u[0], z[0]) for u, z in records])
+
+    def simulate(theta, x0, sensitivity=False):
+        # a trial step may make the model diverge: its cost is then infinite, not a warning
+        with np.errstate(over="ignore", invalid="ignore"):
+            return [response(model, theta, u, start, dt, sensitivity=sensitivity,
+                             between=between)
+                    for (u, _), start in zip(records, x0, strict=True)]
+
+    def residual(responses):
+        return [z - r.outputs for (_, z), r in zip(records, responses, strict=True)]
+
+    v = residual(simulate(theta, x0))
+    if not all(np.isfinite(r).all() for r in v):
+        raise ConvergenceError("the start values give a non-finite response of the model")
+    whitener = _relax(v, n_total)
+    history = [_ml_cost(whitener)]
+    marquardt, converged, message = MARQUARDT[0], False, ""
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 (reported)
+        responses = simulate(theta, x0, sensitivity=True)
+        information, gradient = _normal_equations(responses, v, whitener, n_par, nx)
+        scale = np.sqrt(np.diag(information))
+        scale[scale == 0] = 1.0
+        scaled = information / np.outer(scale, scale)
+        cost = _weighted_cost(v, whitener)
+        while True:
+            step = scipy.linalg.solve(scaled + marquardt * np.eye(len(scale)),
+                                      gradient / scale, assume_a="pos") / scale
+            trial_theta = theta + step[:n_par]
+            trial_x0 = x0 + step[n_par:].reshape(x0.shape)
+            trial = residual(simulate(trial_theta, trial_x0))
+            trial_cost = _weighted_cost(trial, whitener) if all(
+                np.isfinite(r).all() for r in trial) else np.inf
+            if trial_cost < cost:
+                marquardt = max(marquardt / 10, MARQUARDT[1])
+                break
+            marquardt *= 10
+            if marquardt > MARQUARDT[2]:
+                break
+        if marquardt > MARQUARDT[2]:
+            # no step, however short, lowers the cost: a minimum
+            converged, message = True, "no step lowers the cost"
+            break
+        decrease = (cost - trial_cost) / cost
+        theta, x0, v = trial_theta, trial_x0, trial
+        whitener = _relax(v, n_total)
+        history.append(_ml_cost(whitener))
+        if decrease < tolerance:
+            converged, message = True, f"cost decrease {decrease:.1e} < {tolerance:g}"
+            break
+    if not converged:
+        raise ConvergenceError(
+            f"output error did not converge in {max_iterations} iterations (last step lowered "
+            f"the cost by {decrease:.1e} of itself; tolerance {tolerance:g})")
+
+    responses = simulate(theta, x0, sensitivity=True)
+    information, _ = _normal_equations(responses, v, whitener, n_par, nx)
+    bound = scipy.linalg.pinvh(information)
+    lags = [block_length(r @ whitener.T) for r in v]
+    if residuals == "coloured":
+        middle = _coloured_middle(responses, v, whitener, n_par, nx, lags)
+        covariance = bound @ middle @ bound
+    else:
+        covariance = bound
+    std_all = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    std = std_all[:n_par]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        correlation = covariance[:n_par, :n_par] / np.outer(std, std)
+    half = scipy.stats.norm.ppf(0.5 + confidence_level / 2) * std
+    return OutputErrorResult(
+        parameters=model.parameters, value=theta, std=std,
+        std_white=np.sqrt(np.clip(np.diag(bound)[:n_par], 0.0, None)),
+        ci_low=theta - half, ci_high=theta + half, correlation=correlation,
+        insensitivity=1.0 / np.sqrt(np.diag(information)[:n_par]),
+        correlated=_correlated(model.parameters, correlation), x0=x0,
+        noise_covariance=np.linalg.inv(whitener.T @ whitener),
+        fits=[r.outputs for r in responses], residual_lags=lags,
+        iterations=iterations, cost=history[-1], history=history, converged=True,
+        message=message, confidence_level=confidence_level)
+
+
+def _initial_state(model: StateSpaceModel, theta: np.ndarray, u: np.ndarray,
+                   z: np.ndarray) -> np.ndarray:
+    """The state that best explains the first sample's outputs (least squares)."""
+    m = model.matrices(theta)
+    target = z - m["D"] @ u - m["by"][:, 0]
+    return scipy.linalg.lstsq(m["C"], target)[0]
+
+
+def _relax(v: list[np.ndarray], n_total: int) -> np.ndarray:
+    """``W`` with ``W^T W = R^-1`` for the optimal R of the residuals (the inverse of its
+    Cholesky factor); an output that never errs keeps a tiny variance."""
+    covariance = sum(r.T @ r for r in v) / n_total
+    floor = np.finfo(float).eps * max(float(np.trace(covariance)), np.finfo(float).tiny)
+    covariance += floor * np.eye(len(covariance))
+    return scipy.linalg.solve_triangular(np.linalg.cholesky(covariance),
+                                         np.eye(len(covariance)), lower=True)
+
+
+def _ml_cost(whitener: np.ndarray) -> float:
+    return -float(np.log(np.abs(np.diag(whitener))).sum())
+
+
+def _weighted_cost(v: list[np.ndarray], whitener: np.ndarray) -> float:
+    return 0.5 * float(sum(((r @ whitener.T) ** 2).sum() for r in v))
+
+
+def _normal_equations(responses, v, whitener, n_par, nx):
+    """Information matrix and gradient over all records; columns: the parameters, then each
+    record's initial state."""
+    size = n_par + nx * len(responses)
+    information, gradient = np.zeros((size, size)), np.zeros(size)
+    for r, (resp, resid) in enumerate(zip(responses, v, strict=True)):
+        columns = np.r_[np.arange(n_par), n_par + nx * r + np.arange(nx)]
+        s = np.tensordot(whitener, resp.sensitivity, axes=(1, 0)).reshape(-1, len(columns))
+        information[np.ix_(columns, columns)] += np.dot(s.T, s)
+        gradient[columns] += np.dot(s.T, (whitener @ resid.T).ravel())
+    return information, gradient
+
+
+def _coloured_middle(responses, v, whitener, n_par, nx, lags):
+    """``sum_i sum_j S_i^T R^-1 R_vv(i-j) R^-1 S_j`` of Morelli and Klein, per record,
+    truncated at each record's lag under Bartlett weights."""
+    size = n_par + nx * len(responses)
+    middle = np.zeros((size, size))
+    inverse = whitener.T @ whitener                             # R^-1
+    for r, (resp, resid, lag) in enumerate(zip(responses, v, lags, strict=True)):
+        n, ny = resid.shape
+        columns = np.r_[np.arange(n_par), n_par + nx * r + np.arange(nx)]
+        t = np.tensordot(inverse, resp.sensitivity, axes=(1, 0))  # R^-1 S, (ny, n, p)
+        length = scipy.fft.next_fast_len(n + lag + 1, real=True)
+        spectrum = scipy.fft.rfft(resid, length, axis=0)
+        # R_vv(k)[a, b] = (1/n) sum_i v_i,a v_i+k,b for k = 0..L
+        cross = scipy.fft.irfft(np.conj(spectrum)[:, :, None] * spectrum[:, None, :],
+                                length, axis=0)[:lag + 1] / n
+        weights = 1.0 - np.arange(lag + 1) / (lag + 1)
+        # Z_i = sum_k w_k R_vv(k) T_i+k is T convolved with g(l) = w_l R_vv(l)^T at l >= 0
+        # and w_l R_vv(|l|) at l < 0
+        kernel = np.zeros((length, ny, ny))
+        kernel[:lag + 1] = weights[:, None, None] * np.transpose(cross, (0, 2, 1))
+        kernel[length - lag:] = (weights[1:, None, None] * cross[1:])[::-1]
+        spectra = scipy.fft.rfft(t, length, axis=1).transpose(1, 0, 2)     # (f, ny, p)
+        filtered = scipy.fft.irfft(np.matmul(scipy.fft.rfft(kernel, axis=0), spectra),
+                                   length, axis=0)[:n]                    # (n, ny, p)
+        flat = t.transpose(1, 0, 2).reshape(-1, len(columns))
+        middle[np.ix_(columns, columns)] += np.dot(flat.T, filtered.reshape(-1, len(columns)))
+    return 0.5 * (middle + middle.T)
+
+
+def _correlated(names: Sequence[str], correlation: np.ndarray) -> list[tuple[str, str, float]]:
+    upper = np.triu(np.abs(np.nan_to_num(correlation)), 1)
+    rows, cols = np.nonzero(upper > CORRELATION_FLAG)
+    order = np.argsort(-upper[rows, cols])
+    return [(names[rows[k]], names[cols[k]], float(correlation[rows[k], cols[k]]))
+            for k in order]
