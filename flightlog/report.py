@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from flightlog.readers.mcap_losses import describe
@@ -62,7 +63,8 @@ class IngestReport:
                      if n]
             if row.lowpass_hz:
                 notes.append(f"low-passed at {row.lowpass_hz:g} Hz (anti-alias)")
-            table.add_row(row.name, row.source, row.source_unit, row.unit,
+            table.add_row(escape(row.name), escape(row.source), escape(row.source_unit),
+                          escape(row.unit),
                           f"{row.source_rate_hz:.4g}", str(row.samples_in), str(row.samples_out),
                           f"{row.gaps} ({row.gap_seconds:.3g} s)" if row.gaps else "0",
                           str(row.nulls), ", ".join(notes))
@@ -75,12 +77,12 @@ class IngestReport:
         unused = {k: v["records"] for k, v in self.inventory.items() if not v["used"]}
         if unused:
             console.print("not mapped (read, not used): " + ", ".join(
-                f"{name} ({count} records)" for name, count in unused.items()))
+                f"{escape(name)} ({count} records)" for name, count in unused.items()))
         for line in self.not_computed:
             console.print(f"not computed: {line}")
         for loss in self.losses:
             line = (describe(Path(self.source), loss) if "messages_lost" in loss
                     else ", ".join(f"{key} {value}" for key, value in loss.items()))
-            console.print(f"[red]lost:[/] {line}", highlight=False)
-        for line in self.warnings:
-            console.print(f"[yellow]warning:[/] {line}")
+            console.print(f"[red]lost:[/] {escape(line)}", highlight=False)
+        for line in self.warnings:  # column names hold brackets: "p [deg/s]" is not markup
+            console.print(f"[yellow]warning:[/] {escape(line)}")

@@ -6,10 +6,18 @@ both units, so that a stick position in percent needs an explicit scale before i
 blade angle.
 
 In flight-test recordings ``g`` means standard gravity, not the gram; it is read as ``g_0``.
+
+Exports of flight-test tools write units in capitals (FVSysID's ``M/S**2``, ``DEG/S2``) and in
+the airspeed's own words (``KTAS``, ``KIAS``). In capitals pint reads ``S`` as the siemens, ``M``
+as the molar and ``PA`` as the petaampere, so a unit without a lower-case letter is read word by
+word through :data:`EXPORT_SPELLINGS` only, a trailing digit as a power (``S2`` is s^2), and a
+word in capitals that is not there is unknown (``MS`` would be pint's megasiemens); a mixed-case
+unit pint does not know (``Kg/m3``) is tried the same way.
 """
 
 from __future__ import annotations
 
+import re
 from functools import lru_cache
 
 import numpy as np
@@ -20,6 +28,21 @@ from flightlog.errors import UnitError
 UREG = pint.UnitRegistry()
 
 _ALIASES = {"g": "g_0", "G": "g_0", "-": "dimensionless", "": "dimensionless"}
+
+# Words of exported units, by their spelling in capitals. Airspeeds true, indicated, calibrated
+# and equivalent are all knots. Left out where capitals are ambiguous: NM (newton metre or
+# nautical mile), KN (kilonewton or knot), MS (millisecond or m/s), H (hour or henry).
+EXPORT_SPELLINGS = {
+    "S": "s", "SEC": "s", "MIN": "min", "HZ": "Hz", "RPM": "rpm",
+    "M": "m", "KM": "km", "CM": "cm", "MM": "mm", "FT": "ft", "IN": "inch", "NMI": "nmi",
+    "DEG": "deg", "°": "deg", "RAD": "rad",
+    "KT": "knot", "KTS": "knot", "KNOT": "knot", "KNOTS": "knot", "KTAS": "knot",
+    "KIAS": "knot", "KCAS": "knot", "KEAS": "knot", "MPH": "mph", "FPM": "ft/min",
+    "FPS": "ft/s", "KG": "kg", "LB": "lb", "LBS": "lb", "LBF": "lbf", "N": "N",
+    "PA": "Pa", "HPA": "hPa", "KPA": "kPa", "MBAR": "mbar", "K": "K", "°K": "K", "G": "g_0",
+    "PCT": "percent", "PERCENT": "percent", "W": "W", "V": "V", "A": "A", "J": "J",
+}
+_WORD = re.compile(r"(°?[A-Za-z]+|°)(\d*)")
 
 # Names for the SI unit of a dimension, where the base-unit form reads badly (kg m^2/s^2).
 _PREFERRED = ("N", "N m", "Pa", "W")
@@ -35,11 +58,39 @@ def parse_unit(text: str) -> pint.Unit:
         If pint does not know the unit.
     """
     name = _ALIASES.get(text.strip(), text.strip())
+    capitals = not any(c.islower() for c in name)
+    try:
+        return _pint_unit(_export_words(name, strict=True) if capitals else name)
+    except UnitError:
+        if capitals or _export_words(name) == name:
+            raise UnitError(f"unknown unit {text!r}") from None
+    try:
+        return _pint_unit(_export_words(name))
+    except UnitError:
+        raise UnitError(f"unknown unit {text!r}") from None
+
+
+def _pint_unit(name: str) -> pint.Unit:
     try:
         return UREG.parse_units(name)
     except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError, ValueError,
             AttributeError, TypeError) as exc:
-        raise UnitError(f"unknown unit {text!r}") from exc
+        raise UnitError(f"unknown unit {name!r}") from exc
+
+
+def _export_words(text: str, strict: bool = False) -> str:
+    """``text`` with each word of :data:`EXPORT_SPELLINGS` in pint's spelling (``DEG/S2`` is
+    ``deg/s**2``); other words as they are, or (``strict``) a :class:`UnitError`."""
+    def word(match: re.Match) -> str:
+        spelled = EXPORT_SPELLINGS.get(match.group(1).upper())
+        if spelled is None and strict:
+            raise UnitError(f"unknown unit word {match.group(1)!r}")
+        if spelled is None:
+            return match.group(0)
+        power = match.group(2)
+        return f"({spelled})**{power}" if power else f"({spelled})"
+
+    return _WORD.sub(word, text)
 
 
 def _radian_power(unit: pint.Unit) -> float:
