@@ -35,11 +35,10 @@ from __future__ import annotations
 from numbers import Integral, Real
 
 import numpy as np
-from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
+from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.cluster import KMeans
 from sklearn.metrics.pairwise import euclidean_distances
 from sklearn.utils import check_random_state
-from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from estimator.ridge import blocked_cv_ridge, gcv_ridge, ridge_solve
@@ -181,16 +180,6 @@ class RBFN(RegressorMixin, BaseEstimator):
     .. [5] Opsomer, Wang, Yang 2001.
     """
 
-    _parameter_constraints: dict = {
-        "n_units": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"})],
-        "basis": [StrOptions({"augmented", "gaussian"})],
-        "width_rule": [StrOptions({"cv", "nearest", "spread"})],
-        "spread": [Interval(Real, 0, None, closed="neither"), None],
-        "alpha": [Interval(Real, 0, None, closed="neither"), StrOptions({"cv", "gcv"})],
-        "max_center_samples": [Interval(Integral, 1, None, closed="left")],
-        "random_state": ["random_state"],
-    }
-
     def __init__(self, *, n_units="auto", basis="augmented", width_rule="cv", spread=None,
                  alpha="cv", max_center_samples=5000, random_state=None):
         self.n_units = n_units
@@ -280,7 +269,34 @@ class RBFN(RegressorMixin, BaseEstimator):
         scales = WIDTH_SCALES if self.width_rule == "cv" else (1.0,)
         return [(scale, scale * base) for scale in scales]
 
-    @_fit_context(prefer_skip_nested_validation=True)
+    def _check_parameters(self) -> None:
+        """Reject a hyperparameter outside its range (ValueError naming it), as scikit-learn
+        estimators do when fitted."""
+        def whole(value) -> bool:
+            return isinstance(value, Integral) and not isinstance(value, bool)
+
+        def real(value) -> bool:
+            return isinstance(value, Real) and not isinstance(value, bool)
+
+        allowed = {
+            "n_units": (self.n_units == "auto" or whole(self.n_units) and self.n_units >= 1,
+                        "an integer >= 1 or 'auto'"),
+            "basis": (self.basis in ("augmented", "gaussian"), "'augmented' or 'gaussian'"),
+            "width_rule": (self.width_rule in ("cv", "nearest", "spread"),
+                           "'cv', 'nearest' or 'spread'"),
+            "spread": (self.spread is None or real(self.spread) and self.spread > 0,
+                       "a number > 0 or None"),
+            "alpha": (isinstance(self.alpha, str) and self.alpha in ("cv", "gcv")
+                      or real(self.alpha) and self.alpha > 0, "a number > 0, 'cv' or 'gcv'"),
+            "max_center_samples": (whole(self.max_center_samples)
+                                   and self.max_center_samples >= 1, "an integer >= 1"),
+        }
+        for name, (ok, expected) in allowed.items():
+            if not ok:
+                raise ValueError(f"RBFN parameter {name}={getattr(self, name)!r}: expected "
+                                 f"{expected}")
+        check_random_state(self.random_state)  # a ValueError of its own when not a seed
+
     def fit(self, X, y):
         """Fit centres by k-means, widths by the width rule, weights by least squares.
 
@@ -296,6 +312,7 @@ class RBFN(RegressorMixin, BaseEstimator):
         self : RBFN
             Fitted estimator.
         """
+        self._check_parameters()
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True)
         if self.width_rule == "spread" and self.spread is None:
             raise ValueError("width_rule='spread' needs a spread (a positive float), got None.")

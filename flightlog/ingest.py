@@ -21,7 +21,8 @@ from flightlog.errors import FlightLogWarning, RecordingError
 from flightlog.loads import ACCELERATIONS, DERIVATIVE_WINDOW, compute_loads
 from flightlog.readers import DATAFLASH_HEAD, ULOG_MAGIC
 from flightlog.readers.csv_reader import read_csv
-from flightlog.readers.mcap_reader import MAGIC, read_mcap
+from flightlog.readers.mcap_format import MAGIC
+from flightlog.readers.mcap_reader import read_mcap
 from flightlog.readers.raw import RawRecording
 from flightlog.report import IngestReport
 from flightlog.timebase import GAP_FACTOR, align

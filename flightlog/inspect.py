@@ -24,10 +24,10 @@ import numpy as np
 from flightlog.atomic import atomic_output
 from flightlog.errors import RecordingError
 from flightlog.readers import DATAFLASH_HEAD, ULOG_MAGIC
+from flightlog.readers.mcap_format import MAGIC
 from flightlog.schema import CANONICAL
 
 SAMPLED_MESSAGES = 3  # MCAP messages decoded per channel, for the field names
-_MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 @dataclass(frozen=True)
@@ -97,9 +97,9 @@ def inspect_recording(path: str | Path) -> Inventory:
     if path.stat().st_size == 0:
         raise RecordingError(f"{path}: file is empty")
     with path.open("rb") as stream:
-        head = stream.read(len(_MCAP_MAGIC))
+        head = stream.read(len(MAGIC))
     suffix = path.suffix.lower()
-    if suffix == ".mcap" or head == _MCAP_MAGIC:
+    if suffix == ".mcap" or head == MAGIC:
         return _inspect_mcap(path)
     if suffix == ".ulg" or head.startswith(ULOG_MAGIC):
         return _inspect_ulog(path)

@@ -73,6 +73,10 @@ def test_from_paper_is_table_3_network():
         ({"width_rule": "spread"}, "needs a spread"),
         ({"alpha": -1.0}, "alpha"),
         ({"alpha": "loo"}, "alpha"),
+        ({"n_units": True}, "n_units"),
+        ({"spread": -1.0}, "spread"),
+        ({"max_center_samples": 0}, "max_center_samples"),
+        ({"random_state": "x"}, "seed"),
     ],
 )
 def test_invalid_hyperparameters_rejected_in_fit(params, match):

@@ -19,7 +19,10 @@ from typing import Any
 
 import numpy as np
 from mcap.records import Schema
-from mcap_ros2._dynamic import TimeDefinition, _for_each_msgdef  # the decoder's own definitions
+from mcap_ros2._dynamic import (  # private: tests/test_private_apis.py
+    TimeDefinition,
+    _for_each_msgdef,
+)
 
 from flightlog.channel_map import TimeSpec
 from flightlog.readers.payload_columns import (

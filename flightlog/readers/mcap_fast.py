@@ -42,6 +42,7 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 
 from flightlog.channel_map import ChannelMap, SignalSpec, TimeSpec, parse_field_path
 from flightlog.readers.cdr_columns import CdrColumns
+from flightlog.readers.mcap_format import DATA_END, FOOTER, MAGIC, RECORD_HEAD, Opcode
 from flightlog.readers.mcap_inflate import Unreadable, inflate
 from flightlog.readers.payload_columns import (
     FieldPath,
@@ -51,10 +52,7 @@ from flightlog.readers.payload_columns import (
     ProtobufColumns,
 )
 
-MAGIC = b"\x89MCAP0\r\n"
-_OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX, _OP_DATA_END = 0x05, 0x06, 0x07, 0x0F
-_RECORD_HEAD = struct.Struct("<BQ")  # opcode, content length
-_DATA_END = struct.Struct("<BQI")  # opcode, content length, data_section_crc
+_OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX = Opcode.MESSAGE, Opcode.CHUNK, Opcode.MESSAGE_INDEX
 _CRC_BLOCK = 1 << 20  # bytes read at a time for the data-section CRC
 _MESSAGE_HEAD = 31  # opcode 1, length 8, channel 2, sequence 4, log_time 8, publish_time 8
 _ORDER_SHIFT = 40  # order key of a message: (chunk number << 40) | offset in the chunk
@@ -146,7 +144,7 @@ def _read_topics(
 
 
 def _summary(stream: BinaryIO, size: int) -> Any:
-    if size < 2 * len(MAGIC) + 29:
+    if size < 2 * len(MAGIC) + FOOTER.size:
         raise NotFast("too short for a footer")
     stream.seek(0)
     if stream.read(len(MAGIC)) != MAGIC:
@@ -170,12 +168,12 @@ def _summary(stream: BinaryIO, size: int) -> Any:
 
 def _check_summary_crc(stream: BinaryIO, size: int) -> None:
     """The footer's CRC of the summary (through the footer's own offsets), where it has one."""
-    stream.seek(size - len(MAGIC) - 29)
-    footer = stream.read(29)
-    start, crc = struct.unpack_from("<Q", footer, 9)[0], struct.unpack_from("<I", footer, 25)[0]
+    footer_at = size - len(MAGIC) - FOOTER.size
+    stream.seek(footer_at)
+    _, _, start, _, crc = FOOTER.unpack(stream.read(FOOTER.size))
     if crc == 0:
         return
-    covered = start if len(MAGIC) <= start < size - len(MAGIC) - 29 else size - len(MAGIC) - 29
+    covered = start if len(MAGIC) <= start < footer_at else footer_at
     stream.seek(covered)
     if zlib.crc32(stream.read(size - len(MAGIC) - 4 - covered)) != crc:
         raise NotFast("summary CRC does not match")
@@ -185,10 +183,10 @@ def _check_data_crc(stream: BinaryIO, size: int) -> None:
     """The data end record's CRC of the data section, where it has one: of every byte before
     that record, the opening magic included, as the mcap writers and the library path compute
     it (:mod:`flightlog.readers.mcap_records`)."""
-    data_end = _summary_start(stream, size) - _DATA_END.size
+    data_end = _summary_start(stream, size) - DATA_END.size
     stream.seek(data_end)
-    opcode, length, crc = _DATA_END.unpack(stream.read(_DATA_END.size))
-    if opcode != _OP_DATA_END or length != 4:
+    opcode, length, crc = DATA_END.unpack(stream.read(DATA_END.size))
+    if opcode != Opcode.DATA_END or length != 4:
         raise NotFast("no data end record before the summary")
     if crc == 0:
         return
@@ -206,9 +204,9 @@ def _check_data_crc(stream: BinaryIO, size: int) -> None:
 
 def _summary_start(stream: BinaryIO, size: int) -> int:
     """Offset of the summary section (the end of the data section)."""
-    stream.seek(size - len(MAGIC) - 29)
-    opcode, _, start, _, _ = struct.unpack("<BQQQI", stream.read(29))
-    if opcode != 0x02 or start == 0:
+    stream.seek(size - len(MAGIC) - FOOTER.size)
+    opcode, _, start, _, _ = FOOTER.unpack(stream.read(FOOTER.size))
+    if opcode != Opcode.FOOTER or start == 0:
         raise NotFast("no footer")
     return start
 
@@ -281,7 +279,7 @@ def _use_chunk(number: int, records: bytes | None, offsets: dict[int, np.ndarray
 
 
 def _decompress(raw: bytes, index: ChunkIndex) -> bytes:
-    opcode, length = _RECORD_HEAD.unpack_from(raw, 0)
+    opcode, length = RECORD_HEAD.unpack_from(raw, 0)
     if opcode != _OP_CHUNK or length + 9 != index.chunk_length:
         raise NotFast("chunk index does not point at a chunk")
     _, _, size, crc, name_length = struct.unpack_from("<QQQII", raw, 9)
@@ -304,7 +302,7 @@ def _message_index(raw: bytes | memoryview) -> dict[int, np.ndarray]:
     offsets: dict[int, np.ndarray] = {}
     position = 0
     while position < len(raw):
-        opcode, record_length = _RECORD_HEAD.unpack_from(raw, position)
+        opcode, record_length = RECORD_HEAD.unpack_from(raw, position)
         if opcode == _OP_MESSAGE_INDEX:
             cid, pairs_length = struct.unpack_from("<HI", raw, position + 9)
             pairs = np.frombuffer(raw, "<u8", pairs_length // 8, position + 15).reshape(-1, 2)
@@ -322,7 +320,7 @@ def _scan(records: bytes, number: int, blocks: dict[int, _ChannelBlocks],
     position, end = 0, len(records)
     chunk_number = number
     while position < end:
-        opcode, length = _RECORD_HEAD.unpack_from(records, position)
+        opcode, length = RECORD_HEAD.unpack_from(records, position)
         if opcode == _OP_MESSAGE:
             (cid,) = struct.unpack_from("<H", records, position + 9)
             found.setdefault(cid, []).append(position)

@@ -19,7 +19,6 @@ import io
 import json
 import math
 import mmap
-import struct
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -35,12 +34,12 @@ from flightlog.channel_map import ChannelMap, SignalSpec, parse_field_path
 from flightlog.errors import ChannelMapError, DataLossWarning, FlightLogWarning, RecordingError
 from flightlog.readers import mcap_losses as recovery
 from flightlog.readers.mcap_fast import NotFast, read_topics
+from flightlog.readers.mcap_format import MAGIC, RECORD_HEAD, Opcode
 from flightlog.readers.mcap_inflate import RECORD_SIZE_LIMIT, Unreadable
 from flightlog.readers.mcap_records import RecordWalker, parse
+from flightlog.readers.payload_columns import stamp_ns
 from flightlog.readers.raw import RawRecording, RawSignal, check_alignable, isolated_times
-from flightlog.units import convert
 
-MAGIC = b"\x89MCAP0\r\n"
 ENCODINGS = ("json", "protobuf", "cdr")
 _NS = 1_000_000_000
 
@@ -66,26 +65,6 @@ def field_value(message: Any, path: tuple[str | int, ...]) -> Any:
         else:
             value = getattr(value, part)
     return value
-
-
-def stamp_ns(value: Any, unit: str | None, where: str) -> int:
-    """A time field as integer nanoseconds: a ROS stamp (sec, nanosec) or a number in ``unit``."""
-    seconds = _member(value, ("sec", "secs", "seconds"))
-    if seconds is not None:
-        nanoseconds = _member(value, ("nanosec", "nsec", "nsecs", "nanos")) or 0
-        return int(seconds) * _NS + int(nanoseconds)
-    if unit is None:
-        raise ChannelMapError(f"{where}: time field is a plain number; give [time] unit")
-    return int(round(float(convert(np.array(float(value)), unit, "ns"))))
-
-
-def _member(value: Any, names: tuple[str, ...]) -> Any:
-    for name in names:
-        if isinstance(value, dict) and name in value:
-            return value[name]
-        if not isinstance(value, dict | int | float) and hasattr(value, name):
-            return getattr(value, name)
-    return None
 
 
 class _TopicSamples:
@@ -273,7 +252,7 @@ def _check_topics(path: Path, topics: dict[str, Any], counts: dict[str, int],
 def _check_magic(stream: Any, path: Path) -> int:
     """The file's size, once it is known to start as MCAP does (a damaged magic followed by an
     intact header record is still MCAP)."""
-    head = stream.read(len(MAGIC) + 9)
+    head = stream.read(len(MAGIC) + RECORD_HEAD.size)
     if not head:
         raise RecordingError(f"{path}: file is empty")
     if head[:len(MAGIC)] != MAGIC and not _header_follows(stream, head):
@@ -284,10 +263,10 @@ def _check_magic(stream: Any, path: Path) -> int:
 
 
 def _header_follows(stream: Any, head: bytes) -> bool:
-    if len(head) < len(MAGIC) + 9:
+    if len(head) < len(MAGIC) + RECORD_HEAD.size:
         return False
-    opcode, length = struct.unpack_from("<BQ", head, len(MAGIC))
-    if opcode != 0x01 or length > 1 << 16:
+    opcode, length = RECORD_HEAD.unpack_from(head, len(MAGIC))
+    if opcode != Opcode.HEADER or length > 1 << 16:
         return False
     body = stream.read(length)
     try:

@@ -54,6 +54,8 @@ from mcap.records import (
     Statistics,
 )
 
+from flightlog.readers.mcap_format import FOOTER, MAGIC
+from flightlog.readers.mcap_format import RECORD_HEAD as _HEAD
 from flightlog.readers.mcap_inflate import (
     RECORD_SIZE_LIMIT,
     Unreadable,
@@ -61,8 +63,6 @@ from flightlog.readers.mcap_inflate import (
     inflate_prefix,
 )
 
-MAGIC = b"\x89MCAP0\r\n"
-_HEAD = struct.Struct("<BQ")
 _MESSAGE = struct.Struct("<HIQQ")  # channel, sequence, log_time, publish_time
 _MESSAGE_FIXED = _MESSAGE.size
 # a record header: an opcode of the specification, and a length below 2**40
@@ -489,7 +489,7 @@ class RecordWalker:
         if position + 9 > self._size:
             return truncated_ok
         opcode, length = _HEAD.unpack_from(self._data, position)
-        if not 0x01 <= opcode <= 0x0F and opcode < 0x80:
+        if not Opcode.HEADER <= opcode <= Opcode.DATA_END and opcode < 0x80:  # 0x80+: custom
             return False
         return position + 9 + length <= self._size
 
@@ -499,21 +499,21 @@ class RecordWalker:
         """Schemas, channels and statistics from the summary, when the footer leads to one: they
         name the channels of messages whose own channel record is damaged, and count what was
         lost. A summary whose CRC fails, or that does not parse to the footer, is not used."""
-        footer_at = self._size - len(MAGIC) - 29
+        footer_at = self._size - len(MAGIC) - FOOTER.size
         if footer_at < len(MAGIC) or bytes(self._data[-len(MAGIC):]) != MAGIC:
             return
         opcode, length = _HEAD.unpack_from(self._data, footer_at)
-        if opcode != Opcode.FOOTER or length != 20:
+        if opcode != Opcode.FOOTER or length != FOOTER.size - _HEAD.size:
             return
         try:
-            footer = parse(opcode, self._data[footer_at + 9:footer_at + 29])
+            footer = parse(opcode, self._data[footer_at + _HEAD.size:footer_at + FOOTER.size])
         except Unreadable:
             return
         position = footer.summary_start
         covered = position if 0 < position < footer_at else footer_at
         if footer.summary_crc != 0 and footer.summary_crc != zlib.crc32(
                 self._data[covered:footer_at + 25]):  # the summary through the footer's offsets
-            self._summary_damage = (covered, footer_at + 29)
+            self._summary_damage = (covered, footer_at + FOOTER.size)
             return
         if not len(MAGIC) <= position < footer_at:
             return

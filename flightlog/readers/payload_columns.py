@@ -23,7 +23,7 @@ from mcap.records import Channel, Schema
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 
 from flightlog.channel_map import TimeSpec, parse_field_path
-from flightlog.errors import FlightLogError
+from flightlog.errors import ChannelMapError, FlightLogError
 from flightlog.units import convert
 
 try:  # optional: without it, json recordings take the library path
@@ -162,9 +162,27 @@ def _struct_type(tree: dict, name: str) -> Any:
     return msgspec.defstruct(name, fields, gc=False)  # no cycles: keep the collector out
 
 
-def _json_stamps(values: list[Any], unit: str | None) -> np.ndarray:
-    from flightlog.readers.mcap_reader import stamp_ns
+def stamp_ns(value: Any, unit: str | None, where: str) -> int:
+    """A time field as integer nanoseconds: a ROS stamp (sec, nanosec) or a number in ``unit``."""
+    seconds = _member(value, ("sec", "secs", "seconds"))
+    if seconds is not None:
+        nanoseconds = _member(value, ("nanosec", "nsec", "nsecs", "nanos")) or 0
+        return int(seconds) * _NS + int(nanoseconds)
+    if unit is None:
+        raise ChannelMapError(f"{where}: time field is a plain number; give [time] unit")
+    return int(round(float(convert(np.array(float(value)), unit, "ns"))))
 
+
+def _member(value: Any, names: tuple[str, ...]) -> Any:
+    for name in names:
+        if isinstance(value, dict) and name in value:
+            return value[name]
+        if not isinstance(value, dict | int | float) and hasattr(value, name):
+            return getattr(value, name)
+    return None
+
+
+def _json_stamps(values: list[Any], unit: str | None) -> np.ndarray:
     if all(type(v) in (int, float) for v in values):
         return stamps_from_numbers(np.array(values, dtype=np.float64), unit)
     try:
