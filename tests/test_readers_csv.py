@@ -217,6 +217,17 @@ def test_unknown_unit_passes_through_with_a_warning(tmp_path):
     assert "unconverted as EGT [degR_x]" in console.export_text()
 
 
+def test_units_in_parentheses_where_they_are_units(tmp_path):
+    path = write(tmp_path / "f.csv", "Time (s),Altitude (FT),Fuel (left),IAS (KIAS)\n"
+                 "0,1000,50,100\n0.5,1010,49,101\n")
+    table = read_flight(path)
+    assert table["time"].to_pylist() == [0.0, 0.5]
+    assert_allclose(table["Altitude"].to_numpy(), [304.8, 307.848], rtol=1e-12)
+    assert_allclose(table["IAS"].to_numpy(), np.array([100, 101]) * 1852 / 3600, rtol=1e-12)
+    # "left" is no unit: a name without one, not ingested, and the report says so
+    assert ingest_report(table).inventory["Fuel (left)"] == {"records": 2, "used": False}
+
+
 def test_an_index_in_brackets_is_a_name_not_a_unit(tmp_path):
     path = write(tmp_path / "f.csv", "time [s],gyro_rad[0],q [rad/s]\n0,1,2\n1,2,3\n")
     report = ingest_report(read_flight(path))

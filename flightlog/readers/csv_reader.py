@@ -2,7 +2,8 @@
 
 The layout (delimiter, decimal comma, header lines, preamble) is sniffed by
 :mod:`flightlog.readers.csv_dialect`. Headers of the form ``name [unit]`` (``time [s]``,
-``p [deg/s]``, ``u [KTAS]``), or a line of names over a line of units, need no map; a channel
+``p [deg/s]``, ``u [KTAS]``) or ``name (unit)`` with a unit flightlog knows, or a line of names
+over a line of units, need no map; a channel
 map with ``column = "..."`` entries reads any other header, and ``column = N`` (counted from 1)
 the columns of a file without one. The time column is the one named ``time`` (or ``t``) with a
 unit, or the map's ``[time] column``, or else the first column of ISO 8601 times
@@ -33,15 +34,25 @@ from flightlog.units import convert, parse_unit
 
 # an index such as ulog2csv's "gyro_rad[0]" is part of the name, not a unit
 _HEADER = re.compile(r"^\s*(?P<name>[^\[\]]*?)\s*\[(?P<unit>(?!\s*\d+\s*\])[^\[\]]*)\]\s*$")
+_HEADER_PARENTHESES = re.compile(r"^\s*(?P<name>[^()]*?)\s*\((?P<unit>[^()]+)\)\s*$")
 TIME_NAMES = ("time", "t")
 
 
 def parse_header(header: str) -> tuple[str, str | None]:
-    """Split ``"p [deg/s]"`` into ``("p", "deg/s")``; without a unit, ``(header, None)``."""
+    """Split ``"p [deg/s]"`` into ``("p", "deg/s")``, and ``"Altitude (FT)"`` into
+    ``("Altitude", "FT")`` where the text in parentheses is a unit flightlog knows (``"Fuel
+    (left)"`` is a name); without a unit, ``(header, None)``."""
     match = _HEADER.match(header)
-    if match is None:
-        return header.strip(), None
-    return match.group("name"), match.group("unit").strip()
+    if match is not None:
+        return match.group("name"), match.group("unit").strip()
+    match = _HEADER_PARENTHESES.match(header)
+    if match is not None and match.group("name"):
+        try:
+            parse_unit(match.group("unit"))
+        except UnitError:
+            return header.strip(), None
+        return match.group("name"), match.group("unit").strip()
+    return header.strip(), None
 
 
 def read_csv(path: str | Path, mapping: ChannelMap | None = None) -> RawRecording:
