@@ -86,8 +86,10 @@ def test_scatter_beyond_the_stated_std_is_found_and_widens_the_band():
     stated = np.full(x.size, 1e-4)
     fitted = DerivativeSchedule().fit(x, known(x) + 3e-3 * rng.standard_normal(x.size), stated)
     assert 1.5e-3 < fitted.scatter_ < 6e-3  # drawn with 3e-3
-    lower, upper = fitted.band(x)
-    assert np.median(upper - lower) > 2 * 1.96 * 1e-4
+    half = (fitted.band(x)[1] - fitted.band(x)[0]) / 2
+    assert np.median(half) > 1.96 * 1e-4  # wider than the stated std alone would make it
+    # but the band is where the schedule lies, not where the next estimate falls
+    assert np.median(half) < 0.8 * 1.96 * fitted.scatter_
 
 
 @pytest.mark.parametrize(("x", "value", "std", "match"), [
@@ -305,8 +307,10 @@ def test_experiment_sample_four_speeds(tmp_path):
     errors = variants["fitted"][2]
     assert len(errors) == 4 * len(names)
     fitted, stated = (experiment.figures(variants[v][2]) for v in ("fitted", "stated"))
-    # measured: fitted median 0.74 %, 90th percentile 3.4 %; stated 0.0x %, 0.x %
+    # measured: fitted median 0.74 %, 90th percentile 3.2 %; stated 0.038 % and 0.18 %,
+    # as the estimates themselves (0.042 %, 0.18 %)
     assert fitted["median"] <= min(experiment.MEDIAN_BAR, 3 * 0.0074)
-    assert fitted["p90"] <= min(experiment.P90_BAR, 3 * 0.034)
-    assert stated["median"] <= 3 * 0.0004
-    assert stated["p90"] <= 3 * 0.002
+    assert fitted["p90"] <= min(experiment.P90_BAR, 3 * 0.032)
+    assert stated["median"] <= 3 * 0.00038
+    assert stated["p90"] <= 3 * 0.0018
+    assert fitted["estimate_median"] <= 3 * 0.00042
