@@ -199,7 +199,9 @@ def _consistent_tail(lines: list[str], delimiter: str) -> int | None:
     for number in range(len(lines) - 1, -1, -1):
         if not lines[number].strip():
             continue
-        fields = len(_split(lines[number], delimiter))
+        line = lines[number]
+        fields = (line.count(delimiter) + 1 if delimiter != " " and '"' not in line
+                  else len(_split(line, delimiter)))  # quotes aside, a count will do
         if count is None:
             count = fields
         if fields != count:
