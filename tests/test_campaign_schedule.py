@@ -263,6 +263,21 @@ def test_command_writes_csv_plot_and_review(tmp_path):
     estimates = table[(table["kind"] == "estimate") & (table["derivative"] == "X_u")]
     assert_allclose(values, estimates["value"])
 
+    reader = RrdReader(out["s.rrd"])
+    (blueprint,) = reader.blueprints()
+    views, timelines = {}, []
+    for chunk in reader.stream(store=blueprint).to_chunks():
+        batch = chunk.to_record_batch()
+        if "ViewBlueprint:display_name" in batch.schema.names:
+            name = batch.column("ViewBlueprint:display_name").to_pylist()[0][0]
+            views[name] = batch.column("ViewBlueprint:space_origin").to_pylist()[0][0]
+        if "TimePanelBlueprint:timeline" in batch.schema.names:
+            timelines += batch.column("TimePanelBlueprint:timeline").to_pylist()[0]
+    assert views["X_u [1/s]"] == entity
+    assert views["M_q [1/s]"] == schedule_entity("M_q")
+    assert views["schedules"] == "/docs/schedules"
+    assert timelines == ["V [cm/s]"]
+
 
 def test_command_help_names_the_smoother_and_the_conditions_agree():
     from flightlog.campaign import schedule
