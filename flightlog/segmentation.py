@@ -1,21 +1,25 @@
-"""Manoeuvre segmentation: find the 3211s, doublets, sweeps, steps and trims in a flight.
+"""Manoeuvre segmentation: find the 3211s, doublets, multisteps, sweeps, steps and trims.
 
-Each control axis is examined on its own, in four steps:
+The controls are those the table's aircraft names (:mod:`flightlog.aircraft`; the rotor
+controls ``theta0 theta1s theta1c theta0tr`` where it names none), each in its own unit. Each
+control axis is examined on its own, in four steps:
 
 1. **Trim reference.** The control is median-filtered over ``smoothing`` seconds against noise,
    and its local trim is the running median over ``reference_window`` seconds: flight-test
    inputs are short against the trim around them, or (sweeps) symmetric about it, so the median
    follows the trim, also when it shifts between manoeuvres.
 2. **Excursions.** Where the control departs from the trim by more than the detection threshold
-   (the larger of ``noise_factor`` times the measured noise and ``min_amplitude``) it is active;
+   (in the control's unit, the largest of ``noise_factor`` times its measured noise,
+   ``relative_amplitude`` times its largest departure, and its floor: see
+   :class:`Thresholds`) it is active;
    active stretches less than ``merge_gap`` apart form one excursion, extended back and forward
    to where the control leaves the trim before it and settles on the trim after it.
 3. **Pulses.** Inside an excursion the control is cut at half its amplitude into runs of one
    sign. Widths measured at half amplitude are those of the pilot's intended pulses, whatever
    the ramps (0.1-0.2 s) at their edges.
-4. **Kinds.** Four alternating runs near 3:2:1:1 make a 3211, two near 1:1 a doublet, one a
-   step, six or more whose half-periods shorten a sweep; anything else is rejected, with the
-   reason.
+4. **Kinds.** Four alternating runs near 3:2:1:1 make a 3211, two near 1:1 a doublet, three
+   or five a multistep [1], one a step, six or more whose half-periods shorten a sweep;
+   anything else is rejected, with the reason.
 
 Trim segments are stretches of at least ``min_trim`` seconds with every control inside its trim
 band and the body rates below ``trim_rate``.
@@ -29,7 +33,8 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -38,34 +43,57 @@ import pyarrow as pa
 from scipy.ndimage import median_filter
 from scipy.stats import spearmanr
 
-from flightlog.errors import RecordingError, SignalNotFoundError
-from flightlog.schema import CONTROLS
+from flightlog.aircraft import aircraft_of
+from flightlog.errors import RecordingError, SignalNotFoundError, UnitError
+from flightlog.schema import CANONICAL, CONTROLS, unit_of
+from flightlog.units import UREG, compatible, convert, parse_unit
 
 COLUMNS = ["kind", "axis", "t_start", "t_end", "analysis_end", "amplitude", "dt_unit", "f_min",
            "f_max", "confidence", "reason"]
 PATTERNS = {"3211": np.array([3.0, 2.0, 1.0, 1.0]), "doublet": np.array([1.0, 1.0])}
+#: Most alternating pulses of a multistep input that is neither a 3211 nor a doublet (a
+#: bank-to-bank aileron input is three); more are a sweep or nothing.
+MULTISTEP_PULSES = 5
 
 
 @dataclass(frozen=True)
 class Thresholds:
     """Tunable detection settings; the defaults need no tuning for flight-test inputs.
 
+    A control's detection threshold is the largest of ``noise_factor`` times its measured
+    noise, ``relative_amplitude`` times its largest departure from trim in the record (both in
+    the control's own unit, whatever it is), and a floor in the control's unit:
+    ``min_amplitudes[control]`` where given, else ``min_amplitude`` for a control whose unit
+    is an angle. A throttle in percent or a normalized actuator output thus scales with its
+    own noise and range; a blade or surface angle also keeps the 0.3 deg floor.
+
     Parameters
     ----------
     smoothing : float
         Median filter against noise. [s]
     reference_window : float
-        Running-median window of the trim reference. [s]
+        Running-median window of the trim reference; longer than twice the longest pulse. [s]
     noise_factor : float
-        Detection threshold in multiples of the measured control noise.
-    min_amplitude : float
-        Smallest input taken as a manoeuvre (off-axis activity stays below it). [rad]
+        Detection threshold in multiples of the measured control noise. [-]
+    min_amplitude : float or str
+        Smallest input on a control whose unit is an angle (off-axis activity stays below
+        it): a number [rad] or an angle such as ``"0.3 deg"``.
+    min_amplitudes : mapping of str to float or str
+        Smallest input on the named controls, each a number in the control's own unit or a
+        quantity that converts to it (``{"throttle": "2 percent"}``); replaces
+        ``min_amplitude`` there.
+    relative_amplitude : float
+        Smallest input as a fraction of the control's largest departure from trim. [-]
     merge_gap : float
         Active stretches closer than this are one excursion. [s]
     trim_level_window : float
         Stretch before and after an excursion on which the trim is fitted as a line. [s]
+    trim_shift_ratio : float
+        An excursion that ends on a trim further from the one before than this fraction of
+        its size is a step to a new trim level; a smaller shift is the pilot re-trimming
+        after an input. [-]
     ratio_tolerance : float
-        Largest relative error of a pulse width against the 3:2:1:1 or 1:1 pattern.
+        Largest relative error of a pulse width against the 3:2:1:1 or 1:1 pattern. [-]
     min_sweep_half_cycles : int
         Fewest half cycles of a sweep.
     off_axis_ratio : float
@@ -82,11 +110,14 @@ class Thresholds:
     """
 
     smoothing: float = 0.08
-    reference_window: float = 20.0
+    reference_window: float = 40.0
     noise_factor: float = 5.0
-    min_amplitude: float = np.deg2rad(0.3)
+    min_amplitude: float | str = np.deg2rad(0.3)
+    min_amplitudes: Mapping[str, float | str] = field(default_factory=dict)
+    relative_amplitude: float = 0.1
     merge_gap: float = 1.5
     trim_level_window: float = 2.0
+    trim_shift_ratio: float = 0.5
     ratio_tolerance: float = 0.45
     min_sweep_half_cycles: int = 6
     off_axis_ratio: float = 0.6
@@ -94,6 +125,56 @@ class Thresholds:
     settle_time: float = 5.0
     min_trim: float = 3.0
     trim_rate: float = np.deg2rad(2.0)
+
+    def __post_init__(self) -> None:
+        if not _is_angle(_quantity(self.min_amplitude, "rad", "smallest input").units):
+            raise UnitError(f"smallest input {self.min_amplitude!r} is not an angle: give "
+                            "a floor in another unit per control (CONTROL=QUANTITY)")
+        for control, given in self.min_amplitudes.items():
+            _quantity(given, "", f"smallest input on {control}")
+
+    def floor(self, control: str, unit: str) -> float:
+        """The smallest input on ``control``, whose values are in ``unit``. [``unit``]
+
+        Raises
+        ------
+        UnitError
+            A floor given for ``control`` does not convert to its unit.
+        """
+        target = parse_unit(unit or "1")
+        if control in self.min_amplitudes:
+            given = _quantity(self.min_amplitudes[control], unit or "1",
+                              f"smallest input on {control}")
+        elif _is_angle(target):
+            given = _quantity(self.min_amplitude, "rad", "smallest input")
+        else:
+            return 0.0
+        try:
+            return float(convert(np.array(float(given.magnitude)), given.units, target))
+        except UnitError as exc:
+            raise UnitError(f"smallest input on {control} (in {unit or '1'}): {exc}") from exc
+
+
+def _quantity(value: float | str, unit: str, what: str):
+    """A floor as a pint quantity: a number in ``unit``, or a text such as ``"0.3 deg"``."""
+    try:
+        value = float(value)  # a bare number is in the control's own unit
+    except ValueError:
+        pass
+    if not isinstance(value, str):
+        return UREG.Quantity(float(value), parse_unit(unit or "1"))
+    try:
+        quantity = UREG.Quantity(value.strip())
+    except Exception as exc:  # pint raises several unrelated types for bad text
+        raise UnitError(f"{what}: {value!r} is not a quantity such as '0.3 deg'") from exc
+    if not isinstance(quantity, UREG.Quantity) or not np.isfinite(quantity.magnitude) \
+            or quantity.magnitude < 0:
+        raise UnitError(f"{what}: {value!r} is not a non-negative quantity such as '0.3 deg'")
+    return quantity
+
+
+def _is_angle(unit) -> bool:
+    return compatible(unit, parse_unit("rad"))
 
 
 def load_segments(path: str | Path, flight_end: float | None = None) -> pd.DataFrame:
@@ -133,17 +214,20 @@ def load_segments(path: str | Path, flight_end: float | None = None) -> pd.DataF
 
 
 def segment(table: pa.Table | pd.DataFrame, thresholds: Thresholds | None = None,
-            axes: tuple[str, ...] = CONTROLS, explain: bool = False) -> pd.DataFrame:
+            axes: tuple[str, ...] | None = None, explain: bool = False) -> pd.DataFrame:
     """Find the manoeuvres of a flight.
 
     Parameters
     ----------
     table : pyarrow.Table or pandas.DataFrame
-        Flight table with ``time`` [s] and the control columns [rad].
+        Flight table with ``time`` [s] and the control columns, each in its own unit (a
+        DataFrame's units in ``attrs["units"]``, else the canonical ones).
     thresholds : Thresholds, optional
         Detection settings.
-    axes : tuple of str
-        Controls to examine; those missing from the table are skipped.
+    axes : tuple of str, optional
+        Controls to examine; those missing from the table are skipped. Default: the controls
+        of the table's aircraft (:func:`flightlog.aircraft.controls_of`), which must all be in
+        the table; without them, the rotor controls ``theta0 theta1s theta1c theta0tr``.
     explain : bool
         Also return the rejected candidates (``kind`` ``"rejected"``).
 
@@ -152,24 +236,29 @@ def segment(table: pa.Table | pd.DataFrame, thresholds: Thresholds | None = None
     pandas.DataFrame
         One row per manoeuvre, in time order: ``kind``, ``axis``, ``t_start``, ``t_end`` (the
         input itself) [s], ``analysis_end`` (end of the free response kept) [s], ``amplitude``
-        [rad], ``dt_unit`` [s] (3211, doublet), ``f_min``, ``f_max`` [rad/s] (sweep),
-        ``confidence`` [0-1], and ``reason``: why it was accepted (or rejected).
+        [the control's unit], ``dt_unit`` [s] (3211, doublet), ``f_min``, ``f_max`` [rad/s]
+        (sweep), ``confidence`` [0-1], and ``reason``: why it was accepted (or rejected).
+
+    Raises
+    ------
+    SignalNotFoundError
+        No time, none of ``axes``, or a control the aircraft names is not in the table.
+    UnitError
+        A floor of ``thresholds.min_amplitudes`` does not convert to its control's unit.
     """
     thresholds = thresholds or Thresholds()
     frame = table.to_pandas() if isinstance(table, pa.Table) else table
     if "time" not in frame:
         raise SignalNotFoundError("flight table has no column time")
-    present = [axis for axis in axes if axis in frame]
-    if not present:
-        raise SignalNotFoundError(
-            f"flight table has none of the controls {', '.join(axes)} to segment")
+    present = _controls(table, frame, axes)
     time = frame["time"].to_numpy(dtype=float)
     rate = 1.0 / float(np.median(np.diff(time)))
     rows: list[dict] = []
     bands: dict[str, np.ndarray] = {}
     for axis in present:
+        unit = _unit(table, frame, axis)
         found, in_band = _segment_axis(time, frame[axis].to_numpy(dtype=float), rate, axis,
-                                       thresholds)
+                                       unit, thresholds.floor(axis, unit), thresholds)
         rows += found
         bands[axis] = in_band
     _reject_off_axis(rows, thresholds.off_axis_ratio, thresholds.retrim_time)
@@ -182,8 +271,38 @@ def segment(table: pa.Table | pd.DataFrame, thresholds: Thresholds | None = None
     return result.sort_values(["t_start", "axis"], ignore_index=True)
 
 
-def _segment_axis(time: np.ndarray, control: np.ndarray, rate: float, axis: str,
-                  thresholds: Thresholds) -> tuple[list[dict], np.ndarray]:
+def _controls(table, frame: pd.DataFrame, axes: tuple[str, ...] | None) -> list[str]:
+    """The controls to segment: ``axes`` that the table has, or the aircraft's controls."""
+    aircraft = aircraft_of(table)
+    if axes is None and aircraft is not None and aircraft.controls is not None:
+        missing = [name for name in aircraft.controls if name not in frame]
+        if missing:
+            raise SignalNotFoundError(
+                f"{aircraft.describe()} names the control {', '.join(missing)}, which the "
+                f"flight table lacks (it has: {', '.join(map(str, frame.columns))})")
+        return list(aircraft.controls)
+    axes = CONTROLS if axes is None else axes
+    present = [axis for axis in axes if axis in frame]
+    if not present:
+        raise SignalNotFoundError(
+            f"flight table has none of the controls {', '.join(axes)} to segment (an "
+            "aircraft file names others: controls = [\"de\", \"da\", \"dr\"])")
+    return present
+
+
+def _unit(table, frame: pd.DataFrame, column: str) -> str:
+    """Unit of a control: the flight table's, a DataFrame's ``attrs["units"]``, the canonical
+    one, or "" where none is known."""
+    if isinstance(table, pa.Table):
+        return unit_of(table, column)
+    given = frame.attrs.get("units", {})
+    if column in given:
+        return given[column]
+    return CANONICAL[column].unit if column in CANONICAL else ""
+
+
+def _segment_axis(time: np.ndarray, control: np.ndarray, rate: float, axis: str, unit: str,
+                  floor: float, thresholds: Thresholds) -> tuple[list[dict], np.ndarray]:
     finite = np.isfinite(control)
     filled = np.interp(time, time[finite], control[finite]) if finite.any() else control
     smooth = median_filter(filled, size=max(3, int(thresholds.smoothing * rate) | 1),
@@ -193,17 +312,19 @@ def _segment_axis(time: np.ndarray, control: np.ndarray, rate: float, axis: str,
     reference = median_filter(smooth, size=max(3, int(thresholds.reference_window * rate) | 1),
                               mode="mirror")
     noise = 1.4826 * np.median(np.abs(np.diff(filled))) / np.sqrt(2.0)
-    threshold = max(thresholds.noise_factor * noise, thresholds.min_amplitude)
+    departure = np.abs(smooth - reference)
+    # in the control's own unit: its noise, its range in the record, and a floor in its unit
+    threshold = max(thresholds.noise_factor * noise,
+                    thresholds.relative_amplitude * float(departure.max(initial=0.0)), floor)
     band = max(3.0 * noise, 0.5 * threshold)
-    in_band = np.abs(smooth - reference) <= band
+    in_band = departure <= band
     rows = []
     window = int(thresholds.trim_level_window * rate)
     guard = int(0.3 * rate)  # keep the ramp into the excursion out of the trim fit
-    for start, stop in _excursions(np.abs(smooth - reference) > threshold, rate,
-                                   thresholds.merge_gap):
+    for start, stop in _excursions(departure > threshold, rate, thresholds.merge_gap):
         # the trim just before and just after, which may differ and drift (a pilot re-trims),
         # fitted where the control is back near the running reference
-        outside = np.abs(smooth - reference) > band
+        outside = departure > band
         first, last = start, stop
         while first > 0 and outside[first - 1]:
             first -= 1
@@ -226,17 +347,21 @@ def _segment_axis(time: np.ndarray, control: np.ndarray, rate: float, axis: str,
             rows.append(row | {"kind": "rejected",
                                "reason": f"{cut} of the record ({row['reason']})"})
             continue
-        if abs(after - before) > threshold:
+        part = smooth[start:stop] - np.linspace(before, after, stop - start)
+        shift = abs(after - before)
+        # an input flown from one trim may end on a slightly different one (the pilot
+        # re-trims); a step to a new trim level is mostly that shift
+        if shift > threshold and shift > thresholds.trim_shift_ratio * np.percentile(
+                np.abs(part), 90):
             rows.append(_classify(time, smooth[start:stop] - before, start, stop, axis,
                                   thresholds) | {"reason": "step to a new trim level, "
-                                                 f"{after - before:+.4f} rad, not returned"})
+                                                 f"{after - before:+.4g} {unit}, not returned"})
             continue
-        part = smooth[start:stop] - np.linspace(before, after, stop - start)
         row = _classify(time, part, start, stop, axis, thresholds)
         if row["amplitude"] < threshold:
             row |= {"kind": "rejected",
-                    "reason": f"departs {row['amplitude']:.4f} rad from the trim around it, "
-                              f"under the {threshold:.4f} rad threshold (a trim shift?)"}
+                    "reason": f"departs {row['amplitude']:.4g} {unit} from the trim around it, "
+                              f"under the {threshold:.4g} {unit} threshold (a trim shift?)"}
         rows.append(row)
     return rows, in_band
 
@@ -311,6 +436,10 @@ def _classify(time: np.ndarray, part: np.ndarray, start: int, stop: int, axis: s
                                     f"{trend:.2f})"}
         return row | {"reason": f"{count} half cycles whose frequency does not rise "
                                 f"(rank corr. {trend:.2f})"}
+    if count <= MULTISTEP_PULSES:
+        return row | {"kind": "multistep", "confidence": 0.5,
+                      "reason": f"{count} alternating pulses of {_widths(widths)} s (neither "
+                                "3211 nor doublet)"}
     return row | {"reason": f"{count} alternating pulses fit no pattern"}
 
 
@@ -350,6 +479,10 @@ def _crossing(t: np.ndarray, values: np.ndarray, index: int, level: float) -> fl
     return float(t[index - 1] + fraction * (t[index] - t[index - 1]))
 
 
+def _widths(values: np.ndarray) -> str:
+    return ", ".join(f"{v:.2f}" for v in values)
+
+
 def _ratio(values: np.ndarray) -> str:
     return ":".join(f"{v:.2g}" for v in values)
 
@@ -360,8 +493,10 @@ def _reject_off_axis(rows: list[dict], ratio: float, retrim_time: float) -> None
     Each candidate's amplitude is measured against the largest input on its own axis; of two
     that overlap in time on different axes, the one below ``ratio`` of the other's relative
     size is the pilot holding that axis (or the aircraft's coupling), not a test input. And a
-    step is flown from trim: one that starts during another input, or within ``retrim_time``
-    after it, is the pilot re-trimming, on that axis or another.
+    step or a multistep is flown from trim: one that starts during another input, or within
+    ``retrim_time`` after it, is the pilot re-trimming or holding the aircraft, on that axis
+    or another (a pilot's corrections, unlike a 3211 or doublet, have no pattern of their own
+    to tell them from an input).
     """
     candidates = [r for r in rows if r["kind"] != "rejected"]
     largest: dict[str, float] = {}
@@ -374,10 +509,11 @@ def _reject_off_axis(rows: list[dict], ratio: float, retrim_time: float) -> None
                 continue
             overlap = (other["axis"] != row["axis"] and other["t_start"] < row["t_end"]
                        and row["t_start"] < other["t_end"])
-            retrim = (row["kind"] == "step"
+            retrim = (row["kind"] in ("step", "multistep")
                       and other["t_start"] < row["t_start"] < other["t_end"] + retrim_time)
             if retrim or (overlap and size < ratio * other_size):
-                why = "re-trim" if retrim else "off-axis activity"
+                why = ("off-axis activity" if not retrim
+                       else "re-trim" if row["kind"] == "step" else "holding the aircraft")
                 row["reason"] = (f"{row['kind']} at {size:.0%} of this axis' largest input, "
                                  f"during or just after the {other['kind']} on "
                                  f"{other['axis']}: {why} ({row['reason']})")

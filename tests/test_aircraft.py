@@ -43,3 +43,30 @@ def test_unphysical_aircraft(tmp_path, text, message):
 def test_missing_aircraft_file(tmp_path):
     with pytest.raises(AircraftError, match="no such aircraft file"):
         load_aircraft(tmp_path / "none.toml")
+
+
+def test_aircraft_file_names_its_controls(tmp_path):
+    path = tmp_path / "hfb320.toml"
+    path.write_text('name = "HFB-320"\nmass = 7472\nIxx = 13336\nIyy = 91420\nIzz = 35959\n'
+                    'controls = ["de", "da", "dr", "throttle"]\n')
+    aircraft = load_aircraft(path)
+    assert aircraft.control_columns == ("de", "da", "dr", "throttle")
+    assert aircraft.describe() == f"aircraft 'HFB-320' ({path})"
+    # the BO 105 keeps its four rotor controls
+    assert load_aircraft("bo105").control_columns == ("theta0", "theta1s", "theta1c", "theta0tr")
+
+
+@pytest.mark.parametrize(("controls", "message"), [
+    ('"de"', "controls must be a list of flight-table column names"),
+    ("[]", "controls must be a list"),
+    ('["de", 3]', "controls must be a list"),
+    ('["de", " "]', "controls must be a list"),
+    ('["de", "da", "de"]', "controls name de more than once"),
+    ('["time", "de"]', "controls name time, which is no control"),
+])
+def test_bad_controls(tmp_path, controls, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(f"mass = 1\nIxx = 1\nIyy = 1\nIzz = 1\ncontrols = {controls}\n")
+    with pytest.raises(AircraftError, match=message) as caught:
+        load_aircraft(path)
+    assert str(path) in str(caught.value)

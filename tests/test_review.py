@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 from pathlib import Path
@@ -22,6 +23,7 @@ from flightlog.errors import FlightLogError, RecordingError, SignalNotFoundError
 from flightlog.review import (
     Manoeuvre,
     from_estimate,
+    paths,
     read_derivatives,
     read_segments,
     write_review,
@@ -418,8 +420,10 @@ def _bad(**changes):
     ({"segments": _bad(t_end=(0, 0.5))}, FlightLogError,
      "expected t_start <= t_end <= analysis_end, found 1, 0.5, 5 s"),
     ({"segments": _bad(kind=(0, "wiggle"))}, FlightLogError,
-     "row 0: kind 'wiggle' is not one of 3211, doublet, sweep, step, trim"),
-    ({"segments": _bad(axis=(0, "pedal"))}, FlightLogError, "row 0: axis 'pedal' is not one"),
+     "row 0: kind 'wiggle' is not one of 3211, doublet, multistep, sweep, step, trim"),
+    ({"segments": _bad(axis=(0, "pedal"))}, FlightLogError,
+     r"row 0: axis 'pedal' is neither a control of this flight \(theta0 theta1s theta1c "
+     r"theta0tr\) nor a column of its table"),
     ({"segments": _bad(axis=(1, None))}, FlightLogError, "row 1: a doublet needs an axis"),
     ({"traces": {"X_u": np.zeros(10)}}, FlightLogError,
      "trace X_u: 10 samples, but the flight table has 1001"),
@@ -467,3 +471,40 @@ def test_read_derivatives_names_the_file(tmp_path):
         read_derivatives(tmp_path / "bad.csv")
     with pytest.raises(FlightLogError, match=r"nope\.csv: no such derivatives file"):
         read_derivatives(tmp_path / "nope.csv")
+
+
+def fixed_wing_table(n: int = 501, rate: float = 50.0) -> pa.Table:
+    """An aircraft whose controls are an elevator, an aileron [rad] and a throttle [-]."""
+    time = np.arange(n) / rate
+    columns = {"time": (time, "s"), "q": (0.01 * np.sin(time), "rad/s"),
+               "de": (0.02 * np.sin(time), "rad"), "da": (np.zeros(n), "rad"),
+               "throttle": (np.full(n, 0.6), "1")}
+    aircraft = {"name": "HFB-320", "mass": 7472.0, "Ixx": 13336.0, "Iyy": 91420.0,
+                "Izz": 35959.0, "controls": ["de", "da", "throttle"]}
+    fields = [schema.field(name, unit, name) for name, (_, unit) in columns.items()]
+    return pa.table([values for values, _ in columns.values()], schema=pa.schema(
+        fields, metadata={schema.META_AIRCRAFT: json.dumps(aircraft)}))
+
+
+def test_the_aircrafts_controls_are_drawn_together_by_unit(tmp_path):
+    segments = pd.DataFrame({"kind": ["3211", "multistep"], "axis": ["de", "throttle"],
+                             "t_start": [1.0, 5.0], "t_end": [3.0, 7.0],
+                             "analysis_end": [4.0, 8.0], "amplitude": [0.0122, 0.05]})
+    store = read_store(write_review(fixed_wing_table(), tmp_path / "r.rrd", segments=segments))
+    assert {"/signals/controls/de", "/signals/controls/da", "/signals/controls/throttle",
+            "/signals/states/q", "/segments/indicator/de",
+            "/segments/indicator/throttle"} <= entities(store)
+    _, texts = rows(store, "/segments/log", "TextLog:text")
+    assert texts[0] == ["3211 on de, amplitude 0.0122 rad"]
+    assert texts[2] == ["multistep on throttle, amplitude 0.05 1"]
+    assert paths.signal_groups({"de": "rad", "da": "rad", "throttle": "1"})["controls"] == {
+        "controls [rad]": ("de", "da"), "controls [1]": ("throttle",)}
+
+
+def test_a_segment_on_no_column_of_the_flight_is_an_error(tmp_path):
+    segments = pd.DataFrame({"kind": ["3211"], "axis": ["theta1s"], "t_start": [1.0],
+                             "t_end": [3.0]})
+    with pytest.raises(FlightLogError, match=r"axis 'theta1s' is neither a control of this "
+                                             r"flight \(de da throttle\)"):
+        write_review(fixed_wing_table(), tmp_path / "r.rrd", segments=segments)
+    assert not (tmp_path / "r.rrd").exists()

@@ -89,12 +89,23 @@ def test_five_noise_levels_of_five_percent_all_found():
 
 
 def test_explain_says_why_a_candidate_is_rejected():
-    three_pulses = lambda t: (step(t, 0.02, 10.0) - 2 * step(t, 0.02, 11.0)  # noqa: E731
-                              + 2 * step(t, 0.02, 12.0) - step(t, 0.02, 13.0))
-    assert segment(flight(three_pulses)).query("kind != 'trim'").empty
-    explained = segment(flight(three_pulses), explain=True)
+    four_pulses = lambda t: (step(t, 0.02, 10.0) - 2 * step(t, 0.02, 11.0)  # noqa: E731
+                             + 2 * step(t, 0.02, 12.0) - 2 * step(t, 0.02, 13.0)
+                             + step(t, 0.02, 14.0))
+    assert segment(flight(four_pulses)).query("kind != 'trim'").empty
+    explained = segment(flight(four_pulses), explain=True)
     (row,) = explained.query("kind == 'rejected'").itertuples()
-    assert "3 alternating pulses fit no pattern" in row.reason
+    assert "4 alternating pulses but widths 1.7:1.8:1.8:1.7 dt, not 3:2:1:1" in row.reason
+
+
+def test_three_alternating_pulses_are_a_multistep():
+    # a bank-to-bank aileron input: neither 3211 nor doublet, still a test input
+    three_pulses = lambda t: (step(t, 0.02, 10.0) - 2 * step(t, 0.02, 11.0)  # noqa: E731
+                              + 2 * step(t, 0.02, 13.0) - step(t, 0.02, 14.0))
+    (row,) = segment(flight(three_pulses)).query("kind != 'trim'").itertuples()
+    assert (row.kind, row.axis) == ("multistep", "theta1s")
+    assert_allclose([row.t_start, row.t_end], [10.0, 14.0], atol=0.1)
+    assert "3 alternating pulses of 0.99, 2.00, 1.00 s" in row.reason
 
 
 def test_small_off_axis_activity_is_not_a_manoeuvre():
@@ -158,3 +169,16 @@ def test_a_manoeuvre_cut_off_by_the_record_is_not_reported_as_another():
     late = flight(lambda t: modified_3211(t, 0.02, 0.5, start=-1.0), duration=20.0)
     (row,) = segment(late, explain=True).query("kind == 'rejected'").itertuples()
     assert row.reason.startswith("already under way at the start of the record")
+
+
+def test_an_input_that_ends_on_a_slightly_different_trim_is_still_the_input():
+    # a 5 deg doublet after which the pilot holds 1.2 deg more: above the detection threshold
+    # (0.5 deg, a tenth of the input), but far below half the input
+    retrimmed = lambda t: (doublet(t, np.deg2rad(5.0), 1.0, 10.0, 0.1)  # noqa: E731
+                           + step(t, np.deg2rad(1.2), 12.0, 0.5))
+    (row,) = segment(flight(retrimmed)).query("kind != 'trim'").itertuples()
+    assert (row.kind, row.axis) == ("doublet", "theta1s")
+    assert_allclose([row.t_start, row.t_end, row.dt_unit], [10.0, 12.38, 1.0], atol=0.05)
+    # measured from the trim before and after, not as a step to the new one
+    assert row.reason.startswith("2 alternating pulses, widths 0.99:1 dt")
+    assert row.amplitude == pytest.approx(0.1028, rel=0.02)  # measured (5.9 deg)

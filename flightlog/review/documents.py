@@ -64,10 +64,10 @@ def derivatives(frame: pd.DataFrame) -> str:
 def segments(manoeuvres: list[Manoeuvre]) -> str:
     """The manoeuvres, one row each."""
     return "# Segments\n\n" + markdown_table(
-        ("kind", "axis", "t_start [s]", "t_end [s]", "analysis_end [s]", "amplitude [rad]",
-         "dt_unit [s]", "f_min [rad/s]", "f_max [rad/s]", "confidence"),
-        [(m.kind, m.axis or "", m.t_start, m.t_end, m.analysis_end, m.amplitude, m.dt_unit,
-          m.f_min, m.f_max, m.confidence) for m in manoeuvres])
+        ("kind", "axis", "t_start [s]", "t_end [s]", "analysis_end [s]", "amplitude",
+         "unit", "dt_unit [s]", "f_min [rad/s]", "f_max [rad/s]", "confidence"),
+        [(m.kind, m.axis or "", m.t_start, m.t_end, m.analysis_end, m.amplitude, m.unit,
+          m.dt_unit, m.f_min, m.f_max, m.confidence) for m in manoeuvres])
 
 
 def fits(quality: list[dict[str, Any]]) -> str:

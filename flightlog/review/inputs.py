@@ -34,7 +34,7 @@ PER_SEGMENT_COLUMNS = ("segment", "t_start", "analysis_end")
 #: Columns a segments table must have; ``analysis_end`` defaults to ``t_end``, and
 #: ``amplitude``, ``dt_unit``, ``f_min``, ``f_max``, ``confidence`` are shown when present.
 SEGMENT_COLUMNS = ("kind", "axis", "t_start", "t_end")
-SEGMENT_KINDS = ("3211", "doublet", "sweep", "step", "trim")
+SEGMENT_KINDS = ("3211", "doublet", "multistep", "sweep", "step", "trim")
 
 #: A series on its own time base: sample times [s since the first flight sample] and values.
 Series = tuple[np.ndarray, np.ndarray]
@@ -49,17 +49,19 @@ class Manoeuvre:
     kind : str
         ``3211``, ``doublet``, ``sweep``, ``step`` or ``trim``.
     axis : str or None
-        Control excited (``theta0 theta1s theta1c theta0tr``); None for a trim point.
+        Control excited (a flight-table column: ``theta1s``, ``de``); None for a trim point.
     t_start, t_end, analysis_end : float
         Input starts, input ends, analysis window ends. [s]
     amplitude : float
-        Input amplitude (NaN if not given). [rad]
+        Input amplitude (NaN if not given). [``unit``]
     dt_unit : float
         Unit pulse length of a 3211 or doublet (NaN if not given). [s]
     f_min, f_max : float
         Frequency band of a sweep (NaN if not given). [rad/s]
     confidence : float
         Detector confidence (NaN if not given). [-]
+    unit : str
+        Unit of the control, and so of ``amplitude``.
     """
 
     kind: str
@@ -72,6 +74,7 @@ class Manoeuvre:
     f_min: float = math.nan
     f_max: float = math.nan
     confidence: float = math.nan
+    unit: str = "rad"
 
     @property
     def lane(self) -> str:
@@ -86,7 +89,7 @@ class Manoeuvre:
         if math.isfinite(self.f_min) and math.isfinite(self.f_max):
             parts.append(f"{self.f_min:g}-{self.f_max:g} rad/s")
         if math.isfinite(self.amplitude):
-            parts.append(f"amplitude {self.amplitude:.4g} rad")
+            parts.append(f"amplitude {self.amplitude:.4g} {self.unit}".rstrip())
         if math.isfinite(self.confidence):
             parts.append(f"confidence {self.confidence:.2f}")
         return ", ".join(parts)
@@ -158,11 +161,14 @@ def check_derivatives(frame: pd.DataFrame, source: str = "derivatives table") ->
     return checked
 
 
-def check_segments(frame: pd.DataFrame, time: np.ndarray, source: str = "segments table"
-                   ) -> list[Manoeuvre]:
+def check_segments(frame: pd.DataFrame, time: np.ndarray, source: str = "segments table",
+                   controls: tuple[str, ...] = schema.CONTROLS,
+                   units: Mapping[str, str] | None = None) -> list[Manoeuvre]:
     """The manoeuvres of a segments table; raise if one is malformed or outside the flight.
 
-    Times may lie up to one sample period outside the flight table's time span.
+    Times may lie up to one sample period outside the flight table's time span. An axis is
+    one of ``controls`` (the aircraft's) or a column of ``units`` (the flight table's columns
+    and their units: any column may have been segmented).
     """
     _require(frame, SEGMENT_COLUMNS, source)
     numbers = {c: _numbers(frame, c, source) for c in
@@ -170,25 +176,29 @@ def check_segments(frame: pd.DataFrame, time: np.ndarray, source: str = "segment
                 "confidence") if c in frame.columns}
     period = float(np.median(np.diff(time))) if time.size > 1 else 0.0
     flight = (float(time[0]), float(time[-1]), period)
+    units = dict(units) if units is not None else {c: "rad" for c in controls}
     return [_manoeuvre(f"{source} row {row}", kind, axis,
-                       {c: float(v[row]) for c, v in numbers.items()}, flight)
+                       {c: float(v[row]) for c, v in numbers.items()}, flight, controls, units)
             for row, (kind, axis) in enumerate(zip(frame["kind"], frame["axis"], strict=True))]
 
 
 def _manoeuvre(where: str, kind: object, axis: object, values: dict[str, float],
-               flight: tuple[float, float, float]) -> Manoeuvre:
+               flight: tuple[float, float, float], controls: tuple[str, ...],
+               units: dict[str, str]) -> Manoeuvre:
     """One manoeuvre, checked against the flight's (first time, last time, sample period)."""
     kind = str(kind).strip()
     axis = None if pd.isna(axis) or str(axis).strip() in ("", "-", "all") else str(axis).strip()
     if kind not in SEGMENT_KINDS:
         raise ReviewError(f"{where}: kind {kind!r} is not one of {', '.join(SEGMENT_KINDS)}")
     if axis is None and kind != "trim":
-        raise ReviewError(f"{where}: a {kind} needs an axis ({' '.join(schema.CONTROLS)})")
-    if axis is not None and axis not in schema.CONTROLS:
-        raise ReviewError(f"{where}: axis {axis!r} is not one of {' '.join(schema.CONTROLS)}")
+        raise ReviewError(f"{where}: a {kind} needs an axis ({' '.join(controls)})")
+    if axis is not None and axis not in controls and axis not in units:
+        raise ReviewError(f"{where}: axis {axis!r} is neither a control of this flight "
+                          f"({' '.join(controls)}) nor a column of its table")
     if math.isnan(values.get("analysis_end", math.nan)):
         values["analysis_end"] = values["t_end"]
-    manoeuvre = Manoeuvre(kind=kind, axis=axis, **values)
+    manoeuvre = Manoeuvre(kind=kind, axis=axis, unit=units.get(axis, "") if axis else "",
+                          **values)
     where = f"{where} ({manoeuvre.describe()})"
     start, end, analysis_end = manoeuvre.t_start, manoeuvre.t_end, manoeuvre.analysis_end
     if not all(math.isfinite(t) for t in (start, end, analysis_end)):

@@ -26,6 +26,8 @@ class Contents:
     """What a review recording holds, for the layout to show."""
 
     signals: list[str] = field(default_factory=list)
+    groups: dict[str, dict[str, tuple[str, ...]]] = field(
+        default_factory=lambda: dict(paths.SIGNAL_GROUPS))
     other_units: dict[str, str] = field(default_factory=dict)
     lanes: list[str] = field(default_factory=list)
     derivatives: dict[str, list[str]] = field(default_factory=dict)
@@ -36,8 +38,9 @@ class Contents:
 def _signal_views(contents: Contents, groups: tuple[str, ...]) -> list[rrb.TimeSeriesView]:
     views = []
     for group in groups:
-        for title, names in paths.SIGNAL_GROUPS[group].items():
-            present = [paths.signal(n) for n in names if n in contents.signals]
+        controls = tuple(n for names in contents.groups["controls"].values() for n in names)
+        for title, names in contents.groups[group].items():
+            present = [paths.signal(n, controls) for n in names if n in contents.signals]
             if present:
                 views.append(rrb.TimeSeriesView(name=title, origin=f"/signals/{group}",
                                                 contents=present))
@@ -75,7 +78,8 @@ def blueprint(contents: Contents) -> rrb.Blueprint:
     units = sorted(set(contents.other_units.values()))
     tabs += _tab("other signals", [
         rrb.TimeSeriesView(name=f"[{unit}]" if unit else "other", origin="/signals/other",
-                           contents=[paths.signal(n) for n, u in contents.other_units.items()
+                           contents=[f"/signals/other/{paths.part(n)}"
+                                     for n, u in contents.other_units.items()
                                      if u == unit])
         for unit in units
     ])

@@ -2,7 +2,7 @@
 
 ::
 
-    /signals/{states,controls,accelerations,loads,other}/<column>
+    /signals/{states,controls,accelerations,loads,other}/<column>   controls: the aircraft's
     /segments/log                        text entry at each manoeuvre start and end
     /segments/indicator/<axis>           1 during the input, 0.5 in the analysis tail, else 0
     /derivatives/<output>/<derivative>   delta-method trace; children mean, ci, ols, ols_ci,
@@ -13,11 +13,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import rerun as rr
 
-#: Flight-table columns by entity group, and within a group by the plot they share (one unit).
+from flightlog.schema import CONTROLS
+
+#: Flight-table columns by entity group, and within a group by the plot they share (one unit);
+#: the controls are the BO 105's here, and the table's aircraft's in :func:`signal_groups`.
 SIGNAL_GROUPS: dict[str, dict[str, tuple[str, ...]]] = {
-    "controls": {"controls [rad]": ("theta0", "theta1s", "theta1c", "theta0tr")},
+    "controls": {"controls [rad]": CONTROLS},
     "states": {
         "velocities [m/s]": ("u", "v", "w"),
         "rates [rad/s]": ("p", "q", "r"),
@@ -29,7 +34,7 @@ SIGNAL_GROUPS: dict[str, dict[str, tuple[str, ...]]] = {
     },
     "loads": {"forces [N]": ("X", "Y", "Z"), "moments [N m]": ("L", "M", "N")},
 }
-_GROUP_OF = {name: group for group, plots in SIGNAL_GROUPS.items()
+_GROUP_OF = {name: group for group, plots in SIGNAL_GROUPS.items() if group != "controls"
              for names in plots.values() for name in names}
 
 SEGMENT_LOG = "/segments/log"
@@ -40,9 +45,20 @@ def part(name: str) -> str:
     return rr.escape_entity_path_part(name)
 
 
-def signal(name: str) -> str:
-    """Entity of flight-table column ``name``; columns not in :data:`SIGNAL_GROUPS` are other."""
-    return f"/signals/{_GROUP_OF.get(name, 'other')}/{part(name)}"
+def signal(name: str, controls: tuple[str, ...] = CONTROLS) -> str:
+    """Entity of flight-table column ``name``: a control of ``controls``, or in the group
+    :data:`SIGNAL_GROUPS` gives it; the columns of neither are other."""
+    group = "controls" if name in controls else _GROUP_OF.get(name, "other")
+    return f"/signals/{group}/{part(name)}"
+
+
+def signal_groups(controls: Mapping[str, str]) -> dict[str, dict[str, tuple[str, ...]]]:
+    """:data:`SIGNAL_GROUPS` with the aircraft's controls (name to unit), one plot per unit."""
+    plots: dict[str, tuple[str, ...]] = {}
+    for name, unit in controls.items():
+        title = f"controls [{unit}]" if unit else "controls"
+        plots[title] = (*plots.get(title, ()), name)
+    return {**SIGNAL_GROUPS, "controls": plots}
 
 
 def indicator(lane: str) -> str:

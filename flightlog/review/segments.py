@@ -8,6 +8,7 @@ import rerun as rr
 from flightlog.review import paths
 from flightlog.review.inputs import Manoeuvre
 from flightlog.review.series import Timebase, send_scalars
+from flightlog.schema import CONTROLS
 
 #: Indicator levels: the input is being applied; the response is still in the analysis window.
 INPUT = 1.0
@@ -46,15 +47,17 @@ def log_entries(manoeuvres: list[Manoeuvre]) -> tuple[np.ndarray, list[str]]:
 
 
 def send_segments(recording: rr.RecordingStream, manoeuvres: list[Manoeuvre],
-                  timebase: Timebase, span: tuple[float, float]) -> list[str]:
-    """Log the segment log and one indicator per lane; return the lanes (axes, ``trim``)."""
+                  timebase: Timebase, span: tuple[float, float],
+                  controls: tuple[str, ...] = CONTROLS) -> list[str]:
+    """Log the segment log and one indicator per lane; return the lanes (axes in the order of
+    ``controls``, then the others, then ``trim``)."""
     if not manoeuvres:
         return []
     seconds, texts = log_entries(manoeuvres)
     recording.send_columns(paths.SEGMENT_LOG, indexes=timebase.columns(seconds),
                            columns=rr.TextLog.columns(text=texts, level=["INFO"] * len(texts)),
                            strict=True)
-    lanes = sorted({m.lane for m in manoeuvres}, key=_lane_order)
+    lanes = sorted({m.lane for m in manoeuvres}, key=lambda lane: _lane_order(lane, controls))
     for lane in lanes:
         entity = paths.indicator(lane)
         breaks, levels = indicator([m for m in manoeuvres if m.lane == lane], span)
@@ -65,6 +68,7 @@ def send_segments(recording: rr.RecordingStream, manoeuvres: list[Manoeuvre],
     return lanes
 
 
-def _lane_order(lane: str) -> tuple[int, str]:
-    controls = paths.SIGNAL_GROUPS["controls"]["controls [rad]"]
-    return (controls.index(lane), lane) if lane in controls else (len(controls), lane)
+def _lane_order(lane: str, controls: tuple[str, ...]) -> tuple[int, str]:
+    if lane in controls:
+        return (controls.index(lane), lane)
+    return (len(controls) + (lane == "trim"), lane)

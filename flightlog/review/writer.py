@@ -12,6 +12,7 @@ import pyarrow as pa
 import rerun as rr
 
 from flightlog import schema
+from flightlog.aircraft import controls_of
 from flightlog.atomic import atomic_output
 from flightlog.errors import ReviewError
 from flightlog.ingest import ingest_report
@@ -101,7 +102,12 @@ def write_review(
         raise ReviewError(f"decimate must be a whole number of samples >= 1, got {decimate}")
     step = int(decimate) if decimate is not None else None
     frame = _derivative_table(derivatives)
-    manoeuvres = _manoeuvres(segments, time)
+    # the aircraft's controls, drawn together (one plot per unit); a segment's axis may be
+    # any column that was segmented
+    named = controls_of(table)
+    controls = {name: schema.unit_of(table, name) for name in named
+                if name in table.column_names}
+    manoeuvres = _manoeuvres(segments, time, table, named)
     trace_series = check_traces(traces, time)
     fit_series = check_fits(fits, time, table.column_names)
     metadata = schema.table_metadata(table)
@@ -116,10 +122,11 @@ def write_review(
         recording.save(temporary)
         try:
             _send_properties(recording, metadata, name, step)
-            contents = Contents()
+            contents = Contents(groups=paths.signal_groups(controls))
             contents.signals, contents.other_units = _send_signals(recording, table, time,
-                                                                   timebase, step)
-            contents.lanes = send_segments(recording, manoeuvres, timebase, span)
+                                                                   timebase, step,
+                                                                   tuple(controls))
+            contents.lanes = send_segments(recording, manoeuvres, timebase, span, named)
             contents.derivatives = send_derivatives(recording, frame, trace_series, timebase,
                                                     span, step)
             contents.fits = send_fits(recording, table, fit_series, timebase, step)
@@ -140,13 +147,15 @@ def _derivative_table(derivatives: pd.DataFrame | str | Path | None) -> pd.DataF
     return check_derivatives(derivatives)
 
 
-def _manoeuvres(segments: pd.DataFrame | str | Path | None, time: np.ndarray
-                ) -> list[Manoeuvre]:
+def _manoeuvres(segments: pd.DataFrame | str | Path | None, time: np.ndarray,
+                table: pa.Table, controls: tuple[str, ...]) -> list[Manoeuvre]:
     if segments is None:
         return []
+    columns = [name for name in table.column_names if name != "time"]
+    units = {name: schema.unit_of(table, name) for name in columns}
     if isinstance(segments, (str, Path)):
-        return check_segments(read_segments(segments), time, str(segments))
-    return check_segments(segments, time)
+        return check_segments(read_segments(segments), time, str(segments), controls, units)
+    return check_segments(segments, time, controls=controls, units=units)
 
 
 def _send_properties(recording: rr.RecordingStream, metadata: dict, name: str | None,
@@ -162,13 +171,14 @@ def _send_properties(recording: rr.RecordingStream, metadata: dict, name: str | 
 
 
 def _send_signals(recording: rr.RecordingStream, table: pa.Table, time: np.ndarray,
-                  timebase: Timebase, step: int | None) -> tuple[list[str], dict[str, str]]:
+                  timebase: Timebase, step: int | None, controls: tuple[str, ...]
+                  ) -> tuple[list[str], dict[str, str]]:
     """One series per column but ``time``; return the columns and the units of the others."""
     names = [n for n in table.column_names if n != "time"]
     indexes = timebase.columns(series.decimate(time, time, step)[0])
     other_units = {}
     for column in names:
-        entity = paths.signal(column)
+        entity = paths.signal(column, controls)
         values = series.decimate(time, as_float_array(table.column(column)), step)[1]
         send_scalars(recording, entity, indexes, values)
         described = schema.field_metadata(table, column)
