@@ -37,12 +37,20 @@ A quaternion becomes ``phi theta psi`` (see :mod:`flightlog.readers.attitude`)::
     field = "q"                  # q[0] q[1] q[2] q[3], scalar first; or four fields, ["Q1", ...]
     attitude = "quaternion"
 
+ROS 2 ``sensor_msgs/Imu`` and ``nav_msgs/Odometry`` topics map with one line each
+(:mod:`flightlog.presets`)::
+
+    [presets]
+    "/imu/data" = "ros2-imu"
+    "/odom" = "ros2-odometry"
+
 Signals with canonical names (:data:`flightlog.schema.CANONICAL`) are converted to that column's
 SI unit; any other signal passes through under its own name in SI.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -53,6 +61,7 @@ import numpy as np
 from pint.errors import PintError
 
 from flightlog.errors import ChannelMapError, UnitError
+from flightlog.presets import expand
 from flightlog.schema import CANONICAL
 from flightlog.units import UREG, convert, parse_unit, si_unit_of
 
@@ -61,7 +70,7 @@ _PATH_SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
 _SIGNAL_KEYS = {"topic", "field", "column", "unit", "scale", "offset", "instance", "variable",
                 "attitude"}
 _TIME_KEYS = {"source", "unit", "column", "variable"}
-ATTITUDES = ("quaternion",)
+ATTITUDES = ("quaternion", "quaternion-enu")  # see flightlog.readers.attitude
 
 
 def parse_field_path(path: str) -> tuple[str | int, ...]:
@@ -122,7 +131,7 @@ class SignalSpec:
         if self.column is not None:
             return str(self.column)
         topic = self.topic if self.instance is None else f"{self.topic}[{self.instance}]"
-        field = self.field if isinstance(self.field, str) else ",".join(self.field or ())
+        field = self.field if isinstance(self.field, str) else _braced(self.field or ())
         return f"{topic}:{field}"
 
     @property
@@ -166,6 +175,12 @@ class SignalSpec:
         except (UnitError, PintError, ValueError, TypeError) as exc:
             # PintError covers a scale or offset that does not parse or does not add up
             raise UnitError(f"signal {self.name!r} ({self.source}): {exc}") from exc
+
+
+def _braced(fields: tuple[str, ...]) -> str:
+    """Several fields as one name: ``orientation.{w,x,y,z}``, ``Q{1,2,3,4}``."""
+    prefix = os.path.commonprefix(list(fields))
+    return f"{prefix}{{{','.join(f[len(prefix):] for f in fields)}}}" if fields else ""
 
 
 def _quantity(value: float | str, default_unit: Any = None) -> Any:
@@ -234,7 +249,7 @@ def load_channel_map(path: str | Path, *, units_in_file: bool = False) -> Channe
 def channel_map_from_dict(data: dict[str, Any], *, units_in_file: bool = False) -> ChannelMap:
     """Build a :class:`ChannelMap` from parsed TOML, checking every key (``units_in_file``: as
     in :func:`load_channel_map`)."""
-    unknown = set(data) - {"time", "signals", "aircraft"}
+    unknown = set(data) - {"time", "signals", "aircraft", "presets"}
     if unknown:
         raise ChannelMapError(f"unknown top-level key {', '.join(sorted(unknown))}")
     time_data = data.get("time", {})
@@ -250,6 +265,8 @@ def channel_map_from_dict(data: dict[str, Any], *, units_in_file: bool = False) 
     signal_data = data.get("signals", {})
     if not isinstance(signal_data, dict):
         raise ChannelMapError("[signals] must be a table of [signals.NAME] tables")
+    if "presets" in data:
+        signal_data = expand(data["presets"], signal_data)
     for name, entry in signal_data.items():
         signals[name] = _signal_spec(name, entry, units_in_file)
     aircraft = data.get("aircraft")

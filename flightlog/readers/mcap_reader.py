@@ -32,6 +32,7 @@ from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from flightlog.channel_map import ChannelMap, SignalSpec, parse_field_path
 from flightlog.errors import ChannelMapError, DataLossWarning, FlightLogWarning, RecordingError
+from flightlog.readers import attitude
 from flightlog.readers import mcap_losses as recovery
 from flightlog.readers.mcap_fast import NotFast, read_topics
 from flightlog.readers.mcap_format import MAGIC, RECORD_HEAD, Opcode
@@ -157,6 +158,7 @@ def read_mcap(
     path = Path(path)
     if not mapping.signals:
         raise ChannelMapError(f"{path}: an MCAP recording needs a channel map (--map)")
+    mapping, quaternions = attitude.components(mapping)
     if fast:
         try:
             columns, found = read_topics(path, mapping, progress)
@@ -169,7 +171,7 @@ def read_mcap(
                                                 sum(found.values()), path.stat().st_size)
             for loss in losses:
                 warnings.warn(recovery.describe(path, loss), DataLossWarning, stacklevel=2)
-            return _recording(path, columns, found, losses)
+            return _recording(path, columns, found, losses, quaternions)
     topics = {topic: _TopicSamples(topic, mapping.for_topic(topic)) for topic in mapping.topics()}
     counts: dict[str, int] = {}
     undecodable: dict[str, list[int]] = {}
@@ -226,7 +228,7 @@ def read_mcap(
     losses += recovery.implausible_times(dropped, start_ns, sum(counts.values()), size)
     for loss in losses:
         warnings.warn(recovery.describe(path, loss), DataLossWarning, stacklevel=2)
-    return _recording(path, topics, counts, losses)
+    return _recording(path, topics, counts, losses, quaternions)
 
 
 def _check_topics(path: Path, topics: dict[str, Any], counts: dict[str, int],
@@ -343,8 +345,10 @@ def _start_ns(topics: dict[str, Any]) -> int:
 
 
 def _recording(path: Path, topics: dict[str, Any], counts: dict[str, int],
-               losses: list[dict[str, Any]]) -> RawRecording:
-    """The recording from per-topic samples (``_TopicSamples`` or fast-path ``TopicColumns``)."""
+               losses: list[dict[str, Any]], quaternions: dict[str, SignalSpec]
+               ) -> RawRecording:
+    """The recording from per-topic samples (``_TopicSamples`` or fast-path ``TopicColumns``),
+    the components of each quaternion entry turned into Euler angles."""
     start_ns = _start_ns(topics)
     signals = []
     for samples in topics.values():
@@ -352,6 +356,7 @@ def _recording(path: Path, topics: dict[str, Any], counts: dict[str, int],
         for spec, column in zip(samples.specs, samples.values, strict=True):
             values, unit = spec.to_si(np.asarray(column, dtype=np.float64))
             signals.append(RawSignal(spec.name, time, values, unit, spec.source, spec.unit))
+    signals = attitude.joined(signals, quaternions)
     inventory = {
         topic: {"records": n, "used": topic in topics} for topic, n in sorted(counts.items())
     }
