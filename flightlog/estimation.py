@@ -21,7 +21,7 @@ import pandas as pd
 import pyarrow as pa
 
 import estimator
-from flightlog.aircraft import aircraft_from_dict
+from flightlog.aircraft import aircraft_from_dict, controls_of
 from flightlog.errors import EstimationError, SignalNotFoundError
 from flightlog.schema import (
     CANONICAL,
@@ -35,9 +35,11 @@ from flightlog.schema import (
 from flightlog.schema import unit_of as column_unit
 from flightlog.units import derivative_unit
 
+#: The BO 105's default inputs; a table's are the states and its aircraft's controls
+#: (:func:`default_inputs`).
 DEFAULT_INPUTS = STATES + CONTROLS
 DEFAULT_OUTPUTS = FORCES + MOMENTS
-METHODS = ("rbfn", "ols", "both")
+METHODS = ("rbfn", "ols", "oem", "both", "all")
 NOISE_LAG = 0.1  # [s] over which flight motion stays correlated and sensor noise does not
 #: Default low-pass cutoff of inputs and outputs before a fit (``estimator.prefilter``). [Hz]
 #: Rigid-body responses to 3211s, doublets and sweeps lie below it; white sensor noise at
@@ -110,6 +112,12 @@ class Estimate:
         return frame
 
 
+def default_inputs(table: pa.Table | pd.DataFrame) -> tuple[str, ...]:
+    """The states ``u v w p q r`` and the controls of the table's aircraft
+    (:func:`flightlog.aircraft.controls_of`; the rotor controls where it names none)."""
+    return (*STATES, *controls_of(table))
+
+
 def sample_mask(time: np.ndarray, window: tuple[float, float] | None = None,
                 segments: pd.DataFrame | None = None) -> np.ndarray:
     """Samples inside ``window`` [s] and inside any segment's ``t_start..analysis_end`` [s]."""
@@ -144,9 +152,13 @@ def estimate_flight(
     table : pyarrow.Table or pandas.DataFrame
         Flight table; its ``flightlog.aircraft`` metadata normalizes forces and moments.
     inputs, outputs : sequence of str, optional
-        Columns; default ``u v w p q r theta0 theta1s theta1c theta0tr`` and ``X Y Z L M N``.
-    method : {"rbfn", "ols", "both"}
-        RBFN delta method, equation-error least squares, or both side by side.
+        Columns; default the states and the aircraft's controls (:func:`default_inputs`;
+        ``u v w p q r theta0 theta1s theta1c theta0tr`` for the BO 105) and ``X Y Z L M N``.
+    method : {"rbfn", "ols", "oem", "both", "all"}
+        RBFN delta method, equation-error least squares, output-error maximum likelihood
+        (:mod:`flightlog.perturbation_model`; started from least squares, fitted to the data
+        as recorded: its likelihood is that of the measurement noise), rbfn and ols side by
+        side (``both``), or all three (``all``).
     window : (float, float), optional
         Time window. [s]
     segments : pandas.DataFrame, optional
@@ -184,7 +196,7 @@ def estimate_flight(
     if method not in METHODS:
         raise EstimationError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
     frame = table.to_pandas() if isinstance(table, pa.Table) else table
-    inputs = list(inputs or DEFAULT_INPUTS)
+    inputs = list(inputs or default_inputs(table))
     outputs = list(outputs or DEFAULT_OUTPUTS)
     missing = [c for c in ["time", *inputs, *outputs] if c not in frame]
     if missing:
@@ -207,7 +219,7 @@ def estimate_flight(
     results, fits = [], {name: {"measured": Y[:, k]} for k, name in enumerate(outputs)}
     traces: dict[str, np.ndarray] = {}
     network = None
-    if method in ("rbfn", "both"):
+    if method in ("rbfn", "both", "all"):
         rbfn = estimator.delta_derivatives(
             X, Y, input_names=inputs, output_names=outputs, output_scale=1.0 / scale,
             n_resamples=n_resamples, trim_point=trim, random_state=seed)
@@ -218,17 +230,25 @@ def estimate_flight(
             predicted = network.predict(X)
             for k, name in enumerate(outputs):
                 fits[name]["rbfn"] = predicted.reshape(len(X), -1)[:, k]
-    if method in ("ols", "both"):
+    if method in ("ols", "oem", "both", "all"):
         ols = estimator.equation_error(X, Y, input_names=inputs, output_names=outputs,
                                        output_scale=1.0 / scale)
-        results.append(ols)
-        if with_fits:
+        if method != "oem":
+            results.append(ols)
+        if with_fits and method != "oem":
             # the table's coefficients, dimensional again; an OLS fit with a bias passes
             # through the means, which gives the bias back
             coef = ols.value.reshape(len(outputs), len(inputs)) * scale[:, None]
             bias = Y.mean(axis=0) - coef @ X.mean(axis=0)
             for k, name in enumerate(outputs):
                 fits[name]["ols"] = X @ coef[k] + bias[k]
+    if method in ("oem", "all"):
+        oem, oem_fits = _output_error(table, frame, time, mask, inputs, outputs, segments,
+                                      dict(zip(ols.derivative, ols.value, strict=True)))
+        results.append(oem)
+        if with_fits:
+            for name, fitted in oem_fits.items():
+                fits[name]["oem"] = fitted
     rows = pd.concat([r.to_frame() for r in results], ignore_index=True)
     lag = max(1, int(round(NOISE_LAG / float(np.median(np.diff(time[mask]))))))
     # on the data as recorded: a low-pass would make noise look like motion
@@ -244,6 +264,55 @@ def estimate_flight(
         for o, i in zip(rows["output"], rows["input"], strict=True)]
     return Estimate(rows[COLUMNS], time[mask], traces, fits,
                     dict(zip(inputs, trim.tolist(), strict=True)), network)
+
+
+def _output_error(table, frame: pd.DataFrame, time: np.ndarray, mask: np.ndarray,
+                  inputs: list[str], outputs: list[str], segments: pd.DataFrame | None,
+                  start: dict[str, float]) -> tuple[estimator.DerivativeTable, dict]:
+    """Output-error derivatives of ``outputs`` by ``inputs`` from the least-squares
+    ``start``, and each output's model response at the samples of ``mask`` that it fits."""
+    from flightlog.perturbation_model import (
+        REMAINDER,
+        fit_output_error,
+        perturbation_model,
+        records,
+    )
+
+    aircraft = _aircraft(table, frame)
+    # the model names the columns it needs; it is linearised about their trim
+    named = perturbation_model(inputs, outputs, start, {}, aircraft).model
+    computed = {c for c in named.inputs if c.startswith(REMAINDER)}
+    needed = sorted({*named.inputs, *named.outputs} - computed)
+    missing = [c for c in needed if c not in frame]
+    if missing:
+        raise SignalNotFoundError(f"flight table has no column {', '.join(missing)} for the "
+                                  "output-error model")
+    columns = {c: frame[c].to_numpy(dtype=float) for c in needed}
+    values = np.column_stack([columns[c] for c in needed])
+    chosen = mask & np.isfinite(values).all(axis=1)
+    trim = dict(zip(needed, trim_point(time, values, chosen, segments).tolist(), strict=True))
+    built = perturbation_model(inputs, outputs, start, trim, aircraft)
+    pseudo = built.pseudo_inputs(columns)
+    trim |= dict.fromkeys(pseudo, 0.0)
+    result = fit_output_error(time, columns | pseudo, chosen, built, trim)
+    fitted = np.concatenate(result.fits)
+    model_outputs = list(built.model.outputs)
+    inside = np.zeros(time.size, dtype=bool)
+    for a, b in records(time, chosen):
+        inside[a:b] = True
+    fits = {}
+    for name in outputs:
+        full = np.full(time.size, np.nan)
+        full[inside] = fitted[:, model_outputs.index(name)] + trim[name]
+        fits[name] = full[mask]
+    return result.derivative_table(built.derivatives), fits
+
+
+def _aircraft(table, frame: pd.DataFrame):
+    """The aircraft of the table's metadata (a DataFrame's ``attrs["aircraft"]``), or None."""
+    data = table_metadata(table).get(META_AIRCRAFT) if isinstance(table, pa.Table) \
+        else frame.attrs.get("aircraft")
+    return aircraft_from_dict(data) if data else None
 
 
 def trim_point(time: np.ndarray, X: np.ndarray, mask: np.ndarray,
@@ -384,9 +453,7 @@ def estimate_per_segment(table: pa.Table | pd.DataFrame, segments: pd.DataFrame,
 def _normalization(table, frame: pd.DataFrame, outputs: list[str]
                    ) -> tuple[np.ndarray, dict[str, str]]:
     """Per output: the divisor of the normalized value, and its unit (kg, kg m^2 or 1)."""
-    aircraft_data = table_metadata(table).get(META_AIRCRAFT) if isinstance(table, pa.Table) \
-        else frame.attrs.get("aircraft")
-    aircraft = aircraft_from_dict(aircraft_data) if aircraft_data else None
+    aircraft = _aircraft(table, frame)
     scale, units = [], {}
     for name in outputs:
         if aircraft is not None and name in FORCES:
