@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pytest
-from fvsysid import SHARED, require
+from fvsysid import SHARED, attas_to_csv, require
 from numpy.testing import assert_allclose
 
 from flightlog import read_flight
@@ -223,3 +223,33 @@ def test_estimate_defaults_to_the_states_and_the_aircrafts_controls():
     assert default_inputs(bo105) == DEFAULT_INPUTS  # the BO 105 keeps its four
     with pytest.raises(SignalNotFoundError, match="no column u, v, w, p, q, r for the estimate"):
         estimate_flight(table, outputs=["motor1"])
+
+
+def test_attas_asc_record_joined_without_the_time_jump(tmp_path):
+    # the .asc joins the two records on one time axis: the rudder input comes 30.08 s
+    # earlier, and an elevator movement where the first record ends (0.4 deg at 29.2-30.0 s,
+    # cut off there) looks like a pulse; a floor of 0.5 deg on the elevator leaves it out
+    recording = tmp_path / "attas.csv"
+    attas_to_csv(require(FVSYSID / "fAttasAilRud1.asc"), recording)
+    aircraft = tmp_path / "attas.toml"
+    aircraft.write_text(ATTAS_AIRCRAFT.replace('["de", "da", "dr"]',
+                                               '["DELV", "DAIL_R", "DRUD"]'))
+    found = segments_by_command(tmp_path, recording, "--aircraft", aircraft)
+    assert list(zip(found["kind"], found["axis"], strict=True)) == [
+        ("multistep", "DAIL_R"), ("step", "DELV"), ("doublet", "DRUD")]
+    assert_allclose(found[["t_start", "t_end"]].to_numpy(),
+                    [[5.60, 10.72], [28.92, 30.04], [35.92, 42.64]], atol=0.1)
+    found = segments_by_command(tmp_path, recording, "--aircraft", aircraft,
+                                "--min-amplitude", "DELV=0.5deg")
+    assert list(found["kind"]) == ["multistep", "doublet"]
+
+
+def test_controls_chosen_on_the_command_line(hfb320, tmp_path, capsys):
+    recording, _ = hfb320
+    found = segments_by_command(tmp_path, recording, "--controls", "de")
+    assert list(found["kind"]) == ["3211", "step"]
+    capsys.readouterr()
+    # without an aircraft that names them, the rotor controls, which this table has not
+    assert main(["segment", str(recording)]) == 1
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "flight table has none of the controls theta0, theta1s, theta1c, theta0tr" in line
