@@ -9,12 +9,14 @@ with the measurement noise Gaussian, white and of unknown covariance R [1, ch. 4
     \\qquad v_k = z_k - y_k(\\theta).
 
 R is estimated by relaxation: for fixed parameters its optimum is the residual covariance,
-``R = sum v v^T / N`` (in full: the errors of outputs computed from the same sensors, such as
-forces from accelerations, are correlated); for fixed R the parameters take a
+``R = diag(sum v v^T) / N`` (diagonal as in FVSysID; ``noise="full"`` keeps it whole); for
+fixed R the parameters take a
 Levenberg-Marquardt step on the first term, in parameters scaled by the square roots of the
 information matrix's diagonal, with the Marquardt factor raised until the cost falls (step
-control) [1, sec. 4.11-4.13]. It stops when a step lowers the cost by less than ``tolerance``
-of itself. The initial state of each record is estimated with the parameters.
+control) [1, sec. 4.11-4.13]. It stops when a step moves no parameter by more than
+``tolerance`` of its Cramér-Rao bound (what is left to gain is then far inside the
+uncertainty; relaxation converges only linearly, and a cost criterion would either stop
+early or wait long). The initial state of each record is estimated with the parameters.
 
 At the optimum the Cramér-Rao bound is the inverse of the information matrix
 ``M = sum_k S_k^T R^{-1} S_k`` (``S_k = dy_k/dtheta``); its square roots are the standard
@@ -55,6 +57,7 @@ from estimator.state_space import StateSpaceModel, response
 from estimator.uncertainty import block_length
 
 RESIDUALS = ("coloured", "white")
+NOISE = ("diagonal", "full")
 #: Pairs of parameters correlated above this are named in the result. [-]
 CORRELATION_FLAG = 0.9
 #: Marquardt factor at the start and the bounds of its range. [-]
@@ -167,10 +170,11 @@ def output_error(
     dt: float,
     *,
     max_iterations: int = 50,
-    tolerance: float = 1e-7,
+    tolerance: float = 0.01,
     confidence_level: float = 0.95,
     residuals: str = "coloured",
     between: str | Sequence[str] = "held",
+    noise: str = "diagonal",
 ) -> OutputErrorResult:
     """Fit the free parameters of ``model`` to records of inputs and measured outputs.
 
@@ -186,7 +190,8 @@ def output_error(
         Sample interval. [s]
     max_iterations : int
     tolerance : float
-        Relative cost decrease of a step below which the fit has converged. [-]
+        Largest step, relative to each parameter's Cramér-Rao bound, at which the fit has
+        converged. [-]
     confidence_level : float
         Two-sided coverage of the interval. [-]
     residuals : {"coloured", "white"}
@@ -194,6 +199,10 @@ def output_error(
         Cramér-Rao bound alone.
     between : {"held", "linear"} or sequence of them, one per input
         The inputs between samples (:func:`estimator.state_space.response`).
+    noise : {"diagonal", "full"}
+        R diagonal (independent output errors, as FVSysID assumes), or in full (errors of
+        outputs computed from the same sensors are correlated; the relaxation then
+        converges more slowly, and on some records not at all).
 
     Raises
     ------
@@ -204,6 +213,8 @@ def output_error(
     """
     if residuals not in RESIDUALS:
         raise ValueError(f"residuals must be one of {RESIDUALS}, got {residuals!r}")
+    if noise not in NOISE:
+        raise ValueError(f"noise must be one of {NOISE}, got {noise!r}")
     nx, ny, n_par = len(model.states), len(model.outputs), len(model.parameters)
     theta = np.asarray(theta0, dtype=float).copy()
     if theta.shape != (n_par,):
@@ -229,7 +240,7 @@ def output_error(
     v = residual(simulate(theta, x0))
     if not all(np.isfinite(r).all() for r in v):
         raise ConvergenceError("the start values give a non-finite response of the model")
-    whitener = _relax(v, n_total)
+    whitener = _relax(v, n_total, noise)
     history = [_ml_cost(whitener)]
     marquardt, converged, message = MARQUARDT[0], False, ""
     iterations = 0
@@ -258,17 +269,19 @@ def output_error(
             # no step, however short, lowers the cost: a minimum
             converged, message = True, "no step lowers the cost"
             break
-        decrease = (cost - trial_cost) / cost
         theta, x0, v = trial_theta, trial_x0, trial
-        whitener = _relax(v, n_total)
+        whitener = _relax(v, n_total, noise)
         history.append(_ml_cost(whitener))
-        if decrease < tolerance:
-            converged, message = True, f"cost decrease {decrease:.1e} < {tolerance:g}"
+        moved = float(np.max(np.abs(step) / np.sqrt(np.clip(
+            np.diag(scipy.linalg.pinvh(information)), np.finfo(float).tiny, None))))
+        if moved < tolerance:
+            converged, message = True, (f"largest step {moved:.1e} of its Cramér-Rao bound "
+                                        f"< {tolerance:g}")
             break
     if not converged:
         raise ConvergenceError(
-            f"output error did not converge in {max_iterations} iterations (last step lowered "
-            f"the cost by {decrease:.1e} of itself; tolerance {tolerance:g})")
+            f"output error did not converge in {max_iterations} iterations (the last step moved "
+            f"a parameter by {moved:.2g} of its Cramér-Rao bound; tolerance {tolerance:g})")
 
     responses = simulate(theta, x0, sensitivity=True)
     information, _ = _normal_equations(responses, v, whitener, n_par, nx)
@@ -304,10 +317,12 @@ def _initial_state(model: StateSpaceModel, theta: np.ndarray, u: np.ndarray,
     return scipy.linalg.lstsq(m["C"], target)[0]
 
 
-def _relax(v: list[np.ndarray], n_total: int) -> np.ndarray:
+def _relax(v: list[np.ndarray], n_total: int, noise: str) -> np.ndarray:
     """``W`` with ``W^T W = R^-1`` for the optimal R of the residuals (the inverse of its
     Cholesky factor); an output that never errs keeps a tiny variance."""
     covariance = sum(r.T @ r for r in v) / n_total
+    if noise == "diagonal":
+        covariance = np.diag(np.diag(covariance))
     floor = np.finfo(float).eps * max(float(np.trace(covariance)), np.finfo(float).tiny)
     covariance += floor * np.eye(len(covariance))
     return scipy.linalg.solve_triangular(np.linalg.cholesky(covariance),

@@ -138,6 +138,7 @@ def test_no_convergence_is_an_error(flight):
     ({"theta0": TRUE[:3]}, "12 start values needed"),
     ({"residuals": "red"}, "residuals must be one of"),
     ({"between": "cubic"}, "between must be one of"),
+    ({"noise": "pink"}, "noise must be one of"),
 ])
 def test_bad_requests(flight, kwargs, message):
     model, u, clean = flight
