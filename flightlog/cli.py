@@ -30,7 +30,7 @@ from flightlog.errors import FlightLogError, FlightLogWarning
 
 # numpy, pyarrow, pint, scikit-learn, scipy and matplotlib are imported by the commands that
 # use them, so that `flightlog --help` starts fast and each command loads only what it needs
-METHODS = ("rbfn", "ols", "both")
+METHODS = ("rbfn", "ols", "oem", "both", "all")
 #: Commands defined in the packages they belong to, as "module:function", imported when used.
 PACKAGE_COMMANDS = {
     "batch": "flightlog.campaign.cli_batch:batch_command",
@@ -204,7 +204,10 @@ def _cutoff(text: str | None) -> float | None:
                    "identifiable, note, at_trim (the derivative at the trim: the median "
                    "inputs over 1 s before each manoeuvre), trace_std, median.")
 @click.option("--method", type=click.Choice(METHODS), default="rbfn", show_default=True,
-              help="RBFN delta method, equation-error least squares, or both side by side.")
+              help="RBFN delta method, equation-error least squares, output-error maximum "
+                   "likelihood (from the least-squares start, on the data as recorded; std "
+                   "from the Cramér-Rao bound corrected for coloured residuals), rbfn and ols "
+                   "side by side (both), or all three (all).")
 @click.option("--window", help="Only samples in T0:T1 [s].")
 @click.option("--inputs", help="Comma-separated input columns [SI]. Default: u,v,w,p,q,r,"
                                "theta0,theta1s,theta1c,theta0tr.")
