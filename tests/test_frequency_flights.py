@@ -18,9 +18,9 @@ from flightlog.frequency.response import (
 )
 from flightlog.schema import CONTROLS
 
-# measured J, conditioned on the other three controls and not
-MEASURED = {"theta0": (64.4, 3182.0), "theta1s": (3.5, 12.5), "theta1c": (51.7, 34.6),
-            "theta0tr": (7.4, 21.8)}
+# measured J over 0.4-12 rad/s, conditioned on the other three controls and not
+MEASURED = {"theta0": (6.1, 259.0), "theta1s": (3.5, 13.3), "theta1c": (24.3, 9.1),
+            "theta0tr": (7.7, 20.4)}
 
 
 @pytest.fixture(scope="module")
@@ -40,16 +40,16 @@ def test_on_axis_responses_against_the_exact(flights, control):
     exact = bo105.exact_response(model, control, output)
     others = [c for c in CONTROLS if c != control]
     conditioned = frequency_response_frame(table, control, [output], condition=others,
-                                           band=(0.3, 12.0))
-    single = frequency_response_frame(table, control, [output], band=(0.3, 12.0))
+                                           band=bo105.BAND)
+    single = frequency_response_frame(table, control, [output], band=bo105.BAND)
     assert conditioned["conditioned"].all() and not single["conditioned"].any()
     measured_conditioned, measured_single = MEASURED[control]
     j_conditioned, j_single = _cost(conditioned, exact), _cost(single, exact)
     assert j_conditioned == pytest.approx(measured_conditioned, rel=0.3)
     assert j_single == pytest.approx(measured_single, rel=0.3)
-    # pitch and yaw are close fits (J <= 50) only once conditioned; heave and roll within
-    # the acceptable 100, heave's bias without conditioning over 3000
-    assert j_conditioned <= (50.0 if control in ("theta1s", "theta0tr") else 100.0)
+    # close fits (J <= 50) once conditioned; without, heave is biased (J 259) by the pitch
+    # the pilot holds, pitch and yaw less (13, 20), roll not (9)
+    assert j_conditioned <= 50.0
 
 
 def test_commands_write_response_and_metrics(flights, tmp_path):

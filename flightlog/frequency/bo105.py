@@ -28,6 +28,9 @@ from flightlog.sim.rigid_body import STATE_NAMES
 
 SPEED_KT = 80
 SWEEP = {"omega_min": 0.3, "omega_max": 12.0, "sweep_time": 90.0}
+#: Identification range inside the sweep's: its lowest 0.4 rad/s has three periods in the
+#: longest window (50 s) of the 100 s record. [rad/s]
+BAND = (0.4, 12.0)
 REMNANT = np.deg2rad(0.3)  # [rad] RMS
 #: The on-axis response of each control: heave, pitch, roll and yaw rate.
 ON_AXIS = {"theta0": "w", "theta1s": "q", "theta1c": "p", "theta0tr": "r"}
@@ -73,4 +76,4 @@ def exact_response(model: LinearModel, control: str, output: str):
     return response
 
 
-__all__ = ["KNOT", "ON_AXIS", "exact_response", "sweep_flight"]
+__all__ = ["BAND", "KNOT", "ON_AXIS", "exact_response", "sweep_flight"]
