@@ -12,7 +12,7 @@ __all__ = ["batch"]
 def __getattr__(name: str):
     # Dask, the estimator and pandas load on first use, not with the CLI's command list
     if name == "batch":
-        from flightlog.campaign.batch import batch
+        from flightlog.campaign.run import batch
 
         return batch
     raise AttributeError(f"module 'flightlog.campaign' has no attribute {name!r}")

@@ -53,7 +53,7 @@ def batch_command(inputs: tuple[str, ...], out: Path, mapping: str | None,
     """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
-    from flightlog.campaign.batch import batch
+    from flightlog.campaign.run import batch
     from flightlog.cli import _cutoff
 
     bar = Progress("[progress.description]{task.description}", BarColumn(),

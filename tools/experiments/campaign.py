@@ -2,7 +2,7 @@
 
 Each flight is ``flightlog simulate --model level1-linear`` with a 3211 on each control and
 1 % sensor noise (the level-1 model's own linearization at that speed is its truth); the
-campaign goes through ``flightlog.campaign.batch`` and ``flightlog schedule`` against the
+campaign goes through ``flightlog.batch`` and ``flightlog schedule`` against the
 mean speed V, and the schedule of each of the 25 primary derivatives is scored against the
 truth of each flight, read at the speed that flight was flown.
 
@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from flightlog.campaign.batch import batch
+from flightlog.campaign.run import batch
 from flightlog.campaign.schedule import (
     plot_schedules,
     schedule_campaign,
@@ -175,7 +175,7 @@ def write_page(speeds, found, derivative_table, flight_table, seconds, workers) 
         "linearization at S, so each flight's `.truth.json` holds the derivatives it was "
         "flown with, in the estimates' normalization (forces per unit mass, moments per axis "
         "inertia); the holding pilot, six logger topics at 50-200 Hz, 1 % sensor noise.",
-        "- `flightlog.campaign.batch` on the folder (Dask LocalCluster of "
+        "- `flightlog.batch` on the folder (Dask LocalCluster of "
         f"{workers} workers): RBFN delta method on all the 3211s of each flight together "
         "(the whole-record estimate, `segment == \"\"`), V the mean speed over the samples "
         "estimated on.",

@@ -1,5 +1,8 @@
 """Ingest, segment and estimate every recording of a campaign on Dask, into one dataset.
 
+:func:`batch` is ``flightlog.batch`` and ``flightlog.campaign.batch``; the module has another
+name so that importing it does not hide the function behind a submodule of the same name.
+
 Each recording is one Dask task (:func:`process_recording`) that reads it, writes its flight
 table into the dataset and returns its segments and derivative rows; the client collects them
 into the dataset's tables (:mod:`flightlog.campaign.dataset`) as they complete. The cluster is
