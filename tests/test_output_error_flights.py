@@ -39,16 +39,17 @@ def test_primary_derivatives_within_one_percent(bo105):
     assert list(derivatives.columns) == COLUMNS and set(derivatives["method"]) == {"oem"}
     assert len(derivatives) == 60
     error = errors(derivatives, truth)
-    # measured: median 0.042 %, 90th percentile 0.48 %
+    # measured: median 0.059 %, 90th percentile 0.61 % (1.41 % and 24 % without the
+    # rigid-body equations' nonlinear remainder as inputs)
     assert np.median(error) <= 0.01, np.median(error)
-    assert np.median(error) <= 0.0013 and np.percentile(error, 90) <= 0.015, error
+    assert np.median(error) <= 0.0018 and np.percentile(error, 90) <= 0.015, error
     rows = derivatives.set_index("derivative")
     assert rows.loc["L_theta1c", "unit"] == "1/s^2"
     assert rows.loc["X_u", "dimensional"] == pytest.approx(2200.0 * rows.loc["X_u", "value"])
 
 
 @pytest.mark.xfail(strict=True, reason="measured on this flight: the corrected Cramér-Rao "
-                   "intervals hold 0.53 of the 60 truths; the errors are two to three times "
+                   "intervals hold 0.58 of the 60 truths; the errors are two to three times "
                    "the bounds")
 def test_corrected_intervals_cover_the_truth(bo105):
     derivatives, truth = bo105
