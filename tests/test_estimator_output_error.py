@@ -88,18 +88,18 @@ def coverage(flight):
 
 def test_cramer_rao_intervals_cover_with_white_noise(coverage):
     covered, errors = coverage
-    # measured, of 192: 0.932; median error 0.6 %
+    # measured, of 192: 0.943; median error 0.34 %
     assert 0.90 <= covered["white"] <= 0.98, covered
-    assert abs(covered["white"] - 0.932) <= 0.03, covered
-    assert np.median(errors) <= 0.015, np.median(errors)
+    assert abs(covered["white"] - 0.943) <= 0.03, covered
+    assert np.median(errors) <= 0.01, np.median(errors)
 
 
 def test_coloured_residual_correction(coverage):
-    """Morelli-Klein: the bound alone covers half the time in coloured noise; corrected, 0.91."""
+    """Morelli-Klein: the bound alone covers half the time in coloured noise; corrected, 0.90."""
     covered, _ = coverage
-    assert covered["coloured, bound alone"] <= 0.65, covered  # measured 0.536
-    assert 0.88 <= covered["coloured, corrected"] <= 0.98, covered  # measured 0.911
-    assert abs(covered["coloured, corrected"] - 0.911) <= 0.03, covered
+    assert covered["coloured, bound alone"] <= 0.65, covered  # measured 0.542
+    assert 0.88 <= covered["coloured, corrected"] <= 0.98, covered  # measured 0.896
+    assert abs(covered["coloured, corrected"] - 0.896) <= 0.03, covered
 
 
 def test_two_records_share_the_parameters_and_keep_their_initial_states(flight):

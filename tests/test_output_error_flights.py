@@ -49,8 +49,8 @@ def test_primary_derivatives_within_one_percent(bo105):
 
 
 @pytest.mark.xfail(strict=True, reason="measured on this flight: the corrected Cramér-Rao "
-                   "intervals hold 0.58 of the 60 truths; the errors are two to three times "
-                   "the bounds")
+                   "intervals hold 0.73 of the 60 truths (0.83 on a hands-off flight); the "
+                   "errors are 1.7-2.1 times the bounds")
 def test_corrected_intervals_cover_the_truth(bo105):
     derivatives, truth = bo105
     rows = derivatives.set_index("derivative")
