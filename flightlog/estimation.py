@@ -435,6 +435,46 @@ def estimate(table: pa.Table | pd.DataFrame, *, traces: bool = False, **options
     return (result.derivatives, result.trace_frame()) if traces else result.derivatives
 
 
+def estimate_flights(tables: Sequence[pa.Table | pd.DataFrame], **options) -> Estimate:
+    """One fit to several records of the same aircraft (repeated manoeuvres): their samples
+    pooled, each record its own initial state in output error.
+
+    The records are laid end to end on one time axis, a gap between each (so that the
+    low-pass and output error take them apart); ``time`` of the result is on that axis. The
+    options are :func:`estimate_flight`'s; ``window`` and ``segments`` apply to that axis.
+
+    Raises
+    ------
+    EstimationError
+        No records, or records of different aircraft.
+    """
+    if not tables:
+        raise EstimationError("no flight tables to estimate from")
+    frames, units, offset = [], {}, 0.0
+    aircraft = [_aircraft(t, t if isinstance(t, pd.DataFrame) else pd.DataFrame())
+                for t in tables]
+    if any(a != aircraft[0] for a in aircraft):
+        raise EstimationError("the flight tables are of different aircraft: "
+                              f"{', '.join(sorted({str(a and a.name) for a in aircraft}))}")
+    for table in tables:
+        frame = table.to_pandas() if isinstance(table, pa.Table) else table.copy()
+        if isinstance(table, pa.Table):
+            units |= {c: column_unit(table, c) for c in table.column_names
+                      if column_unit(table, c)}
+        else:
+            units |= table.attrs.get("units", {})
+        time = frame["time"].to_numpy(dtype=float)
+        step = float(np.median(np.diff(time)))
+        frame["time"] = time - time[0] + offset
+        offset = float(frame["time"].iloc[-1]) + 10 * step
+        frames.append(frame)
+    joined = pd.concat(frames, ignore_index=True)
+    joined.attrs["units"] = units
+    if aircraft[0] is not None:
+        joined.attrs["aircraft"] = aircraft[0].to_dict()
+    return estimate_flight(joined, **options)
+
+
 def estimate_per_segment(table: pa.Table | pd.DataFrame, segments: pd.DataFrame,
                          **options) -> pd.DataFrame:
     """One derivative row set per segment, with the segment's kind, axis and span."""

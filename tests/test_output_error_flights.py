@@ -11,13 +11,15 @@ import pandas as pd
 import pytest
 import scipy.io
 from fvsysid import SHARED, require
+from numpy.testing import assert_allclose
 
 from flightlog import EstimationError, read_flight
-from flightlog.estimation import COLUMNS, PRIMARY, estimate_flight
+from flightlog.estimation import COLUMNS, PRIMARY, estimate_flight, estimate_flights
 from flightlog.sim.flights import fly, input_sequence
 from flightlog.sim.recording import write_recording
 
 ATTAS = SHARED / "flight-data" / "fvsysid"
+LATERAL = {"inputs": ["p", "r", "beta", "aileron", "rudder"], "outputs": ["pdot", "rdot"]}
 
 
 @pytest.fixture(scope="module")
@@ -73,13 +75,15 @@ def attas():
         column["aileron"] = np.deg2rad(data[:, 27] - data[:, 28]) / 2
         frames.append(pd.DataFrame(column))
         offset = column["time"][-1] + 100.0
+    units = {"beta": "rad", "aileron": "rad", "rudder": "rad"}
     frame = pd.concat(frames, ignore_index=True)
-    frame.attrs["units"] = {"beta": "rad", "aileron": "rad", "rudder": "rad"}
-    derivatives = estimate_flight(frame, inputs=["p", "r", "beta", "aileron", "rudder"],
-                                  outputs=["pdot", "rdot"], method="all", lowpass=None,
+    frame.attrs["units"] = units
+    derivatives = estimate_flight(frame, **LATERAL, method="all", lowpass=None,
                                   n_resamples=50).derivatives
+    for one in frames:
+        one.attrs["units"] = units
     return derivatives.pivot(index="derivative", columns="method", values="value"), \
-        derivatives[derivatives["method"] == "ols"].set_index("derivative")
+        derivatives[derivatives["method"] == "ols"].set_index("derivative"), frames
 
 
 def test_attas_converges_from_least_squares_and_lands_in_its_intervals(attas):
@@ -87,7 +91,7 @@ def test_attas_converges_from_least_squares_and_lands_in_its_intervals(attas):
     derivatives pdot_p (-2.20 against -2.12) and rdot_r (-0.469 against -0.427), larger in
     magnitude, as errors in variables make them (the noise in least squares' regressors p and
     r biases its slopes toward zero), and pdot_rudder (1.11 against 1.25)."""
-    values, ols = attas
+    values, ols, _ = attas
     assert set(values.columns) == {"rbfn", "ols", "oem"}
     ols = ols.reindex(values.index)
     inside = values["oem"].between(ols["ci_low"], ols["ci_high"])
@@ -98,6 +102,17 @@ def test_attas_converges_from_least_squares_and_lands_in_its_intervals(attas):
         assert values.loc[name, "oem"] == pytest.approx(values.loc[name, "ols"], rel=0.12)
     assert values.loc["pdot_p", "oem"] == pytest.approx(-2.196, rel=0.01)
     assert values.loc["rdot_r", "oem"] == pytest.approx(-0.469, rel=0.01)
+
+
+def test_two_records_of_one_aircraft_in_one_fit(attas):
+    values, _, frames = attas
+    pooled = estimate_flights(frames, **LATERAL, method="oem", lowpass=None)
+    rows = pooled.derivatives.set_index("derivative")["value"]
+    assert_allclose(rows[values.index], values["oem"], rtol=1e-9)
+    # the second record starts a gap after the first ends
+    assert pooled.time.max() < frames[0]["time"].iloc[-1] * 2 + 1.0
+    with pytest.raises(EstimationError, match="no flight tables"):
+        estimate_flights([], method="oem")
 
 
 @pytest.mark.parametrize(("options", "message"), [
