@@ -83,7 +83,7 @@ def cli(ctx: click.Context, verbose: bool) -> None:
               help="Flight table to write: .parquet (default format) or .arrow.")
 @click.option("--map", "mapping", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="Channel map TOML: topic/field or column and unit of each signal. Required "
-                   "for MCAP; CSV headers 'name [unit]' need none.")
+                   "but for CSV with 'name [unit]' headers or names over units.")
 @click.option("--aircraft", help="Aircraft TOML (mass [kg], Ixx Iyy Izz Ixz [kg m^2]) or a "
                                  "built-in name (bo105). Default: the map's aircraft; without "
                                  "one, no forces and moments.")
@@ -94,7 +94,13 @@ def cli(ctx: click.Context, verbose: bool) -> None:
 @click.option("--quiet", is_flag=True, help="Do not print the ingest report.")
 def ingest(recording: Path, output: Path, mapping: Path | None, aircraft: str | None,
            rate: float | None, strict: bool, quiet: bool) -> None:
-    """Turn RECORDING (.mcap or .csv) into a flight table and print the ingest report."""
+    """Turn RECORDING into a flight table and print the ingest report.
+
+    RECORDING: .mcap, PX4 .ulg, ArduPilot .bin or .log, MATLAB .mat, or a text table (.csv
+    .tsv .txt .asc .dat; delimiter, decimal comma and header lines are sniffed). The CSV files
+    of PX4's ulog2csv (one LOG_TOPIC_INSTANCE.csv per topic): give any one of them and a map
+    whose signals name topic and field, as for the .ulg; the others are found beside it.
+    """
     from flightlog.ingest import ingest_report, read_flight, write_flight
 
     if output.suffix == "":
