@@ -35,6 +35,7 @@ METHODS = ("rbfn", "ols", "oem", "both", "all")
 PACKAGE_COMMANDS = {
     "batch": "flightlog.campaign.cli_batch:batch_command",
     "schedule": "flightlog.campaign.cli_schedule:schedule_command",
+    "watch": "flightlog.live.cli:watch_command",
 }
 
 
@@ -134,19 +135,21 @@ def ingest(recording: Path, output: Path, mapping: Path | None, aircraft: str | 
               help="Smallest input: an angle for every control in an angle unit (default "
                    "0.3deg), or CONTROL=QUANTITY in a unit that converts to that control's "
                    "(throttle=2percent, out1=0.05). Repeatable.")
-@click.option("--relative-amplitude", type=click.FloatRange(0.0, 1.0), show_default="0.1",
-              help="Smallest input as a fraction of the control's largest "
+@click.option("--relative-amplitude", metavar="FRACTION", type=click.FloatRange(0.0, 1.0),
+              show_default="0.1", help="Smallest input as a fraction of the control's largest "
                                       "departure from trim in the record [-].")
-@click.option("--noise-factor", type=click.FloatRange(0.0), show_default="5",
+@click.option("--noise-factor", metavar="FACTOR", type=click.FloatRange(0.0), show_default="5",
               help="Smallest input in multiples of the control's measured noise [-].")
-@click.option("--reference-window", type=click.FloatRange(0.0, min_open=True),
+@click.option("--reference-window", metavar="S", type=click.FloatRange(0.0, min_open=True),
               show_default="40", help="Running median that follows the trim [s]; longer "
                                       "than twice the longest pulse.")
-@click.option("--settle-time", type=click.FloatRange(0.0), show_default="5",
+@click.option("--settle-time", metavar="S", type=click.FloatRange(0.0), show_default="5",
               help="Free response kept after each input for estimation [s].")
-@click.option("--min-trim", type=click.FloatRange(0.0, min_open=True), show_default="3",
+@click.option("--min-trim", metavar="S", type=click.FloatRange(0.0, min_open=True),
+              show_default="3",
               help="Shortest trim segment [s].")
-@click.option("--trim-rate", type=click.FloatRange(0.0, min_open=True), show_default="2",
+@click.option("--trim-rate", metavar="DEG_S", type=click.FloatRange(0.0, min_open=True),
+              show_default="2",
               help="Largest body rate in trim [deg/s].")
 def segment_command(flight: Path, mapping: Path | None, aircraft: str | None,
                     output: Path | None, explain: bool, controls: str | None,
@@ -436,8 +439,13 @@ def _input_spec(text: str):
                    "(inertial navigation) or through the air (an air-data boom; gusts "
                    "included).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Noise seed.")
+@click.option("--realtime", is_flag=True,
+              help="Write the MCAP as a logger does, at wall-clock pace (for flightlog watch).")
+@click.option("--speedup", type=click.FloatRange(0.0, min_open=True),
+              help="With --realtime: this many times faster than wall clock.")
 def simulate_command(output: Path, speed: float, inputs: tuple[str, ...], model: str,
-                     noise: float, turbulence: float, velocity: str, seed: int) -> None:
+                     noise: float, turbulence: float, velocity: str, seed: int,
+                     realtime: bool, speedup: float | None) -> None:
     """Fly simulated BO 105 flight-test inputs and write them as a recording."""
     import numpy as np
 
@@ -463,8 +471,16 @@ def simulate_command(output: Path, speed: float, inputs: tuple[str, ...], model:
         start = (manoeuvre.end if np.isfinite(manoeuvre.end) else start + 5.0) + 12.0
     frame, truth = fly(manoeuvres, start, model=model, speed=speed, noise=noise,
                        turbulence=turbulence, velocity=velocity, seed=seed)
+    if (realtime or speedup) and output.suffix.lower() != ".mcap":
+        raise click.BadParameter(f"{output}: --realtime writes .mcap", param_hint="-o")
+    if speedup and not realtime:
+        raise click.UsageError("--speedup goes with --realtime")
     if output.suffix.lower() == ".mcap":
-        written = write_recording(frame, output, truth)
+        pace = (speedup or 1.0) if realtime else None
+        if pace:
+            stdout.print(f"writing {output} at {pace:g}x real time "
+                         f"({frame['time'].iloc[-1] / pace:.1f} s)")
+        written = write_recording(frame, output, truth, pace=pace)
     else:
         written = (write_csv_recording(frame.iloc[::2], output), write_truth(truth, output))
     if "local" in truth:

@@ -521,3 +521,24 @@ def _column_unit(table, column: str) -> str:
     raise EstimationError(
         f"DataFrame column {column!r} has no unit: name it in frame.attrs['units'] "
         f"(e.g. {{{column!r}: 'rad'}}) or estimate from a flight table")
+
+
+def derivative_rows(table: pa.Table, inputs: Sequence[str], outputs: Sequence[str],
+                    dimensional: np.ndarray, std: np.ndarray, method: str) -> pd.DataFrame:
+    """Derivative rows (``COLUMNS``) of a method that gives dimensional slopes directly:
+    ``dimensional[i, j]`` and its standard error ``std[i, j]`` of output ``j`` by input
+    ``i``, normalized as ``value`` is everywhere, with a 95 % interval (normal)."""
+    scale, norm_units = _normalization(table, None, list(outputs))
+    rows = []
+    for j, output in enumerate(outputs):
+        for i, name in enumerate(inputs):
+            value, sigma = dimensional[i, j] / scale[j], std[i, j] / scale[j]
+            rows.append({
+                "derivative": f"{output}_{name}", "output": output, "input": name,
+                "value": value, "std": sigma, "ci_low": value - 1.96 * sigma,
+                "ci_high": value + 1.96 * sigma, "dimensional": dimensional[i, j],
+                "unit": derivative_unit(_column_unit(table, output), norm_units[output],
+                                        _column_unit(table, name)),
+                "method": method, "identifiable": bool(np.isfinite(sigma)), "note": "",
+                "at_trim": np.nan, "trace_std": np.nan, "median": value})
+    return pd.DataFrame(rows, columns=COLUMNS)

@@ -101,13 +101,28 @@ def read_flight(
             raise RecordingError(f"{path}: {first['what']} ({first.get('detail', '')})"
                                  f"{f' and {more} more losses' if more else ''}; "
                                  "without --strict the readable part is kept")
+    for item in caught:  # passed on, and into the report
+        warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
+    return flight_table(recording, mapping, aircraft, rate, gap_factor=gap_factor,
+                        derivative_window=derivative_window, read_warnings=caught)
+
+
+def flight_table(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | None,
+                 rate: float | None = None, *, gap_factor: float = GAP_FACTOR,
+                 derivative_window: float = DERIVATIVE_WINDOW,
+                 read_warnings: list | None = None) -> pa.Table:
+    """The flight table of a recording's signals as read (a reader's :class:`RawRecording`):
+    aligned onto one time base, loads computed, the ingest report in its metadata; the
+    warnings of reading (``read_warnings``) and of alignment go into the report."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FlightLogWarning)
         try:
             time, columns, stats = align(recording.signals, rate, gap_factor)
         except RecordingError as exc:
-            raise RecordingError(f"{path}: {exc}") from exc
+            raise RecordingError(f"{recording.path}: {exc}") from exc
     flight_rate = float(1.0 / np.diff(time[:2])[0]) if time.size > 1 else float(rate or 0.0)
-    table, report = _build(recording, mapping, aircraft, time, columns, stats, flight_rate,
-                           derivative_window, caught)
+    table, _ = _build(recording, mapping, aircraft, time, columns, stats, flight_rate,
+                      derivative_window, [*(read_warnings or []), *caught])
     for item in caught:  # collected into the report, and passed on as they came
         warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
     return table

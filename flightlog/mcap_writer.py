@@ -7,6 +7,7 @@ it, so that what is written goes back through :func:`flightlog.read_flight` like
 from __future__ import annotations
 
 import json
+import time as clock
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +20,7 @@ from flightlog.schema import CANONICAL
 from flightlog.units import convert
 
 _NS = 1_000_000_000
+LIVE_CHUNK = 4096  # [bytes] of a chunk written at a pace: about 0.1 s of the logger layout
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,7 @@ def write_mcap(
     compression: str = "zstd",
     aircraft: str | None = "bo105",
     digits: int = 7,
+    pace: float | None = None,
 ) -> Path:
     """Write ``signals`` (SI, sampled at ``time``) as JSON topics; write the map beside it.
 
@@ -71,13 +74,18 @@ def write_mcap(
     topics : sequence of Topic
         Logger layout: names, rates and units.
     start_time_ns : int
-        Absolute time of ``time = 0``, nanoseconds since the Unix epoch.
+        Absolute time of ``time = 0``, nanoseconds since the Unix epoch; with ``pace``, the
+        wall clock's when writing begins.
     compression : str
         ``"zstd"``, ``"lz4"`` or ``"none"``.
     aircraft : str, optional
         Aircraft named in the channel map.
     digits : int
         Significant digits written, as a logger's float32 carries about seven.
+    pace : float, optional
+        Write as a logger does, at ``pace`` times wall-clock speed (1: real time): the map
+        first, then each message when its time has come, in time order, in small chunks
+        flushed as they close, into the file itself (not atomically: it is read as it grows).
 
     Returns
     -------
@@ -86,31 +94,58 @@ def write_mcap(
     """
     path = Path(path)
     written = [t for t in topics if all(s in signals for s, _ in t.fields.values())]
-    with atomic_output(path) as temporary, temporary.open("wb") as stream:
-        writer = Writer(stream, compression=_COMPRESSION[compression])
-        writer.start(profile="", library="flightlog")
-        for topic in written:
-            schema_id = writer.register_schema(
-                topic.name.strip("/").replace("/", "_"), "jsonschema",
-                json.dumps({"type": "object", "properties": {
-                    name: {"type": "number"} for name in topic.fields}}).encode())
-            channel_id = writer.register_channel(topic.name, "json", schema_id)
-            stamps = np.arange(time[0], time[-1] + 1e-9, 1.0 / topic.rate_hz)
-            columns = {
-                name: convert(np.interp(stamps, time, signals[signal]), _si_unit(signal), unit)
-                for name, (signal, unit) in topic.fields.items()
-            }
-            for index, stamp in enumerate(stamps):
-                log_time = start_time_ns + int(round(stamp * _NS))
-                payload = ", ".join(f'"{name}": {values[index]:.{digits}g}'
-                                    for name, values in columns.items())
-                writer.add_message(channel_id, log_time=log_time, publish_time=log_time,
-                                   data=f"{{{payload}}}".encode())
-        writer.finish()
     map_path = path.with_name(path.stem + ".map.toml")
+    if pace is not None:  # the map first: whoever follows the recording needs it
+        with atomic_output(map_path) as temporary:
+            temporary.write_text(channel_map_toml(written, aircraft))
+        with path.open("wb") as stream:
+            _write(stream, time, signals, written, start_time_ns, compression, digits, pace)
+        return map_path
+    with atomic_output(path) as temporary, temporary.open("wb") as stream:
+        _write(stream, time, signals, written, start_time_ns, compression, digits, None)
     with atomic_output(map_path) as temporary:
         temporary.write_text(channel_map_toml(written, aircraft))
     return map_path
+
+
+def _write(stream, time: np.ndarray, signals: Mapping[str, np.ndarray],
+           topics: Sequence[Topic], start_time_ns: int, compression: str, digits: int,
+           pace: float | None) -> None:
+    """The recording: topic after topic, or (``pace``) every message in time order, each
+    written when the wall clock has reached its time (divided by ``pace``), in chunks of
+    about LIVE_CHUNK bytes flushed as they close; then time 0 is the wall clock's when
+    writing began, so that sample ``t`` is written at ``start + t / pace``."""
+    writer = Writer(stream, compression=_COMPRESSION[compression],
+                    chunk_size=LIVE_CHUNK if pace else 1024 * 1024)
+    writer.start(profile="", library="flightlog")
+    messages = []
+    for topic in topics:
+        schema_id = writer.register_schema(
+            topic.name.strip("/").replace("/", "_"), "jsonschema",
+            json.dumps({"type": "object", "properties": {
+                name: {"type": "number"} for name in topic.fields}}).encode())
+        channel_id = writer.register_channel(topic.name, "json", schema_id)
+        stamps = np.arange(time[0], time[-1] + 1e-9, 1.0 / topic.rate_hz)
+        columns = {
+            name: convert(np.interp(stamps, time, signals[signal]), _si_unit(signal), unit)
+            for name, (signal, unit) in topic.fields.items()
+        }
+        for index, stamp in enumerate(stamps):
+            payload = ", ".join(f'"{name}": {values[index]:.{digits}g}'
+                                for name, values in columns.items())
+            messages.append((int(round(stamp * _NS)), channel_id, f"{{{payload}}}".encode()))
+    if pace:
+        messages.sort(key=lambda message: message[0])
+        began, start_time_ns = clock.monotonic(), clock.time_ns()
+    for offset, channel_id, data in messages:
+        if pace:
+            wait = began + offset / _NS / pace - clock.monotonic()
+            if wait > 0:
+                stream.flush()
+                clock.sleep(wait)
+        writer.add_message(channel_id, log_time=start_time_ns + offset,
+                           publish_time=start_time_ns + offset, data=data)
+    writer.finish()
 
 
 def _si_unit(signal: str) -> str:

@@ -68,7 +68,7 @@ def field_value(message: Any, path: tuple[str | int, ...]) -> Any:
     return value
 
 
-class _TopicSamples:
+class TopicSamples:
     """Samples of the mapped signals of one topic, gathered message by message."""
 
     def __init__(self, topic: str, specs: list[SignalSpec]):
@@ -171,8 +171,8 @@ def read_mcap(
                                                 sum(found.values()), path.stat().st_size)
             for loss in losses:
                 warnings.warn(recovery.describe(path, loss), DataLossWarning, stacklevel=2)
-            return _recording(path, columns, found, losses, quaternions)
-    topics = {topic: _TopicSamples(topic, mapping.for_topic(topic)) for topic in mapping.topics()}
+            return recording_from_samples(path, columns, found, losses, quaternions)
+    topics = {topic: TopicSamples(topic, mapping.for_topic(topic)) for topic in mapping.topics()}
     counts: dict[str, int] = {}
     undecodable: dict[str, list[int]] = {}
     mismatched: dict[str, list[int]] = {}  # decoded, but without a mapped field or number
@@ -189,8 +189,10 @@ def read_mcap(
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
                 samples = topics.get(channel.topic)
                 if samples is not None:
-                    decoder = decoders.get(channel.id) or _decoder(path, factories, schema, channel)
-                    decoders[channel.id] = decoder
+                    decoder = decoders.get(channel.id)
+                    if decoder is None:
+                        decoder = decoders[channel.id] = decoder_for(path, factories, schema,
+                                                                     channel)
                     try:
                         decoded = decoder(message.data)
                     except Exception as exc:  # noqa: BLE001 - decoders raise anything on bad bytes
@@ -199,7 +201,7 @@ def read_mcap(
                         continue
                     try:
                         samples.add(decoded,
-                                    _time_ns(mapping, time_path, decoded, message, channel))
+                                    message_time_ns(mapping, time_path, decoded, message, channel))
                     except ChannelMapError as exc:  # the map's fault, unless the file is damaged
                         mismatched.setdefault(channel.topic, []).append(message.log_time)
                         first_mismatch.setdefault(channel.topic, str(exc))
@@ -228,7 +230,7 @@ def read_mcap(
     losses += recovery.implausible_times(dropped, start_ns, sum(counts.values()), size)
     for loss in losses:
         warnings.warn(recovery.describe(path, loss), DataLossWarning, stacklevel=2)
-    return _recording(path, topics, counts, losses, quaternions)
+    return recording_from_samples(path, topics, counts, losses, quaternions)
 
 
 def _check_topics(path: Path, topics: dict[str, Any], counts: dict[str, int],
@@ -278,8 +280,10 @@ def _header_follows(stream: Any, head: bytes) -> bool:
     return True
 
 
-def _decoder(path: Path, factories: tuple[DecoderFactory, ...], schema: Schema | None,
-             channel: Any) -> Callable:
+def decoder_for(path: Path, factories: tuple[DecoderFactory, ...], schema: Schema | None,
+                channel: Any) -> Callable:
+    """The decoder of a channel's messages; one that raises on use where the schema does not
+    parse."""
     for factory in factories:
         try:
             with contextlib.redirect_stderr(io.StringIO()):  # mcap_ros2 prints parse errors
@@ -303,8 +307,9 @@ def _undecodable(reason: str) -> Callable:
     return decode
 
 
-def _time_ns(mapping: ChannelMap, time_path: tuple | None, decoded: Any, message: Any,
-             channel: Any) -> int:
+def message_time_ns(mapping: ChannelMap, time_path: tuple | None, decoded: Any, message: Any,
+                    channel: Any) -> int:
+    """A message's time as the map's ``[time]`` takes it: log or publish time, or a field."""
     if time_path is None:
         return message.publish_time if mapping.time.source == "publish_time" else message.log_time
     try:
@@ -344,10 +349,10 @@ def _start_ns(topics: dict[str, Any]) -> int:
     return min(first) if first else 0
 
 
-def _recording(path: Path, topics: dict[str, Any], counts: dict[str, int],
-               losses: list[dict[str, Any]], quaternions: dict[str, SignalSpec]
-               ) -> RawRecording:
-    """The recording from per-topic samples (``_TopicSamples`` or fast-path ``TopicColumns``),
+def recording_from_samples(path: Path, topics: dict[str, Any], counts: dict[str, int],
+                           losses: list[dict[str, Any]], quaternions: dict[str, SignalSpec]
+                           ) -> RawRecording:
+    """The recording from per-topic samples (``TopicSamples`` or fast-path ``TopicColumns``),
     the components of each quaternion entry turned into Euler angles."""
     start_ns = _start_ns(topics)
     signals = []

@@ -35,6 +35,7 @@ def write_recording(
     truth: Mapping[str, object],
     digits: int = 7,
     topics: Sequence[Topic] = LOGGER_TOPICS,
+    pace: float | None = None,
 ) -> tuple[Path, Path]:
     """Write a flight table as MCAP + channel map, and a truth JSON beside it.
 
@@ -51,6 +52,9 @@ def write_recording(
         Significant digits of the recorded values.
     topics : sequence of Topic
         Logger layout (names, rates, units).
+    pace : float, optional
+        Write at this multiple of wall-clock speed, as a logger would
+        (:func:`flightlog.mcap_writer.write_mcap`); the truth is written first.
 
     Returns
     -------
@@ -58,8 +62,10 @@ def write_recording(
     """
     path = Path(path)
     signals = {name: frame[name].to_numpy() for name in frame.columns if name != "time"}
-    map_path = write_mcap(frame["time"].to_numpy(), signals, path, topics, digits=digits)
-    return map_path, write_truth(truth, path)
+    truth_path = write_truth(truth, path)
+    map_path = write_mcap(frame["time"].to_numpy(), signals, path, topics, digits=digits,
+                          pace=pace)
+    return map_path, truth_path
 
 
 def write_truth(truth: Mapping[str, object], recording: str | Path) -> Path:
