@@ -253,7 +253,7 @@ def test_file_without_header_is_mapped_by_column_number(tmp_path):
     ("name,x\nunit,y\nmore,z\n0,1\n1,2\n", None, RecordingError, "3 header lines"),
     ("time [s],p [deg/s]\n0,1\n1,2\n2,3,4\n3,4,5\n", None, RecordingError,
      "line 4 and those after it split into 3 columns, line 3 into 2"),
-    ("just one column\n1\n2\n", None, RecordingError, "no two lines split into the same"),
+    ("just one column\n1\n2\n", None, RecordingError, "no time column"),  # one column: no delimiter
     ("time [s],p [blorp]\n0,1\n1,2\n", None, UnitError, "'p \\[blorp\\]'.*unknown unit"),
     ("time [s],EGT [blorp]\n0,fast\n1,slow\n", None, RecordingError, "'EGT \\[blorp\\]' holds"),
     ("t [MS],p [deg/s]\n0,1\n1,2\n", None, UnitError, "time column 't \\[MS\\]'.*unknown unit"),

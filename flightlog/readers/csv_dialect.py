@@ -89,6 +89,10 @@ def sniff(path: Path, sample: bytes) -> Dialect:
         length = sum(1 for line in lines[first:] if line.strip())
         if best is None or length > best[0]:
             best = (length, first, delimiter)
+    filled = [number for number, line in enumerate(lines) if line.strip()]
+    if best is None and len(filled) >= 2 and all(
+            len(_split(lines[number], ",")) == 1 for number in filled):
+        best = (len(filled), filled[0], ",")  # one column: no delimiter to find
     if best is None:
         raise RecordingError(f"{path}: not a readable CSV file: no two lines split into the same "
                              "columns by ',', ';', tab or blanks")
