@@ -40,7 +40,7 @@ def flight(request):
     if request.param == "3211":
         return "3211", *fly(input_sequence("3211", spacing=16.0), 70.0, noise=0.01, seed=11,
                              output_rate=100.0)
-    return "sweep", *fly(input_sequence("sweep", spacing=100.0, sweep_time=90.0), 400.0,
+    return "sweep", *fly(input_sequence("sweep", spacing=65.0, sweep_time=60.0), 265.0,
                          noise=0.01, seed=12, output_rate=100.0)
 
 
@@ -53,12 +53,12 @@ def test_primary_derivatives_within_3_percent(flight):
     errors = np.array([abs(values[n] / truth["derivatives"][n] - 1) for n in PRIMARY])
     scores = np.array([abs(values[n] - truth["derivatives"][n]) / std[n] for n in PRIMARY])
     assert np.median(errors) <= 0.03
-    # measured: median 0.051 % (3211), 0.134 % (sweep); largest 0.71 %, 2.3 %
-    assert np.median(errors) <= {"3211": 0.0015, "sweep": 0.004}[kind]
-    assert errors.max() <= {"3211": 0.02, "sweep": 0.07}[kind]
+    # measured: median 0.051 % (3211), 0.086 % (sweeps); largest 0.71 %, 1.65 %
+    assert np.median(errors) <= {"3211": 0.0015, "sweep": 0.0026}[kind]
+    assert errors.max() <= {"3211": 0.02, "sweep": 0.05}[kind]
     # standard errors: the median |error| / std of a normal estimate is 0.67; measured 0.58
-    # (3211) and 1.16 (sweep: its residuals are not white over the long record)
-    assert 0.45 <= np.median(scores) <= {"3211": 1.2, "sweep": 2.5}[kind]
+    # (3211) and 0.59 (sweeps)
+    assert 0.45 <= np.median(scores) <= 1.2
 
 
 def test_transform_of_a_sine_and_bias_removed():

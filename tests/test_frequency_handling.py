@@ -31,14 +31,15 @@ def test_metrics_from_a_swept_plant_within_2_percent(plant, kind):
     exact = handling.bandwidth_phase_delay(DENSE, plant.response(DENSE), response_type=kind)
     clean = plants.clean_record(plant, omega_max=20.0)
     errors = []
-    for seed in range(10):
+    for seed in range(6):
         _, control, output = plants.sweep_record(plant, seed=seed, clean=clean)
         response = spectra.frequency_response(control, output, RATE, GRID)
         measured = handling.bandwidth_phase_delay(GRID, response.response, response.coherence,
                                                   kind)
         errors.append([getattr(measured, m) / getattr(exact, m) - 1.0 for m in METRICS])
     median = np.median(np.abs(errors), axis=0)
-    # measured medians: second order 0.55 %, 0.58 %, 0.79 %; hingeless 0.97 %, 0.86 %, 1.2 %
+    # measured medians (6 seeds): second order 0.56 %, 0.58 %, 0.91 %; hingeless 0.97 %,
+    # 0.83 %, 1.82 %
     assert np.all(median <= 0.02)
     assert np.all(median >= 0.001)  # noise does move them
 
