@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
+from flightlog.errors import FlightLogError
 from flightlog.frequency import bo105, cost
 from flightlog.frequency.cli import frequency_response_command, handling_qualities_command
 from flightlog.frequency.response import (
@@ -85,12 +86,14 @@ def test_commands_write_response_and_metrics(flights, tmp_path):
     rate = runner.invoke(handling_qualities_command, [str(response), "--output", "q",
                                                       "--rate"])
     assert rate.exit_code == 0, rate.output
+    missing = runner.invoke(frequency_response_command, [
+        str(flight), "--input", "theta1s", "--outputs", "rr"])
+    assert isinstance(missing.exception, FlightLogError)
+    assert str(missing.exception).startswith(f"{flight}: flight table has no column rr")
     assert np.isfinite(written["bandwidth_phase"].iloc[0])
 
 
 def test_missing_column_and_segment_are_one_line_errors(flights, tmp_path):
-    from flightlog.errors import FlightLogError
-
     table, _ = flights["theta1s"]
     with pytest.raises(FlightLogError, match="no column rr"):
         frequency_response_frame(table, "theta1s", ["rr"])

@@ -74,9 +74,12 @@ def frequency_response_command(flight: Path, mapping: Path | None, aircraft: str
     except ValueError as exc:
         raise click.BadParameter(f"expected window lengths in s, got {windows!r}",
                                  param_hint="--windows") from exc
-    frame = frequency_response_frame(
-        table, input_name, parse_names(outputs), condition=parse_names(condition) or (),
-        segments=segments, kind=kind, band=_band(band), points=points, windows=lengths)
+    try:
+        frame = frequency_response_frame(
+            table, input_name, parse_names(outputs), condition=parse_names(condition) or (),
+            segments=segments, kind=kind, band=_band(band), points=points, windows=lengths)
+    except FlightLogError as exc:
+        raise FlightLogError(f"{flight}: {exc}") from exc
     units = ", ".join(f"{k} [{v}]" for k, v in frame.attrs["ratio_units"].items())
     conditioned = f", conditioned on {condition}" if condition else ""
     windows_text = ", ".join(f"{w:.3g}" for w in frame.attrs["windows"])
@@ -136,8 +139,11 @@ def handling_qualities_command(response: Path, input_name: str | None,
         ratio = complex_response(pair)
         if from_rate:
             ratio = ratio / (1j * omega)
-        metrics = bandwidth_phase_delay(omega, ratio, pair["coherence"].to_numpy(),
-                                        response_type)
+        try:
+            metrics = bandwidth_phase_delay(omega, ratio, pair["coherence"].to_numpy(),
+                                            response_type)
+        except FlightLogError as exc:
+            raise FlightLogError(f"{response}: {target}/{source}: {exc}") from exc
         rows.append({"input": source, "output": target} | metrics.as_dict())
     table = pd.DataFrame(rows)
     print_frame(table.replace({np.nan: float("nan")}),
