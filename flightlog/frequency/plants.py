@@ -14,9 +14,9 @@
 
 The second-order plant has ``omega_n = 4 rad/s``, ``zeta = 0.5``, ``tau = 0.08 s``.
 
-:func:`sweep_record` flies either with the pilot's delay inside the plant (an integer
-number of samples) by an exact first-order-hold discretization, and adds Gaussian noise
-on input and output.
+:func:`sweep_record` flies either plant, its delay a whole number of samples, through the
+discretization that is exact for a control linear between samples (first-order hold), and
+adds Gaussian noise on input and output.
 
 References
 ----------
