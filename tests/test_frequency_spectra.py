@@ -147,7 +147,7 @@ def test_conditioning_removes_a_correlated_secondary_input():
         (1j * w) ** 2 + 4.0j * w + 16.0))
     unconditioned = tischler_cost(grid, single.response, single.coherence, lambda w: 16.0 / (
         (1j * w) ** 2 + 4.0j * w + 16.0))
-    # measured: 5.1 conditioned, 2150 without
+    # measured: 6.9 conditioned, 2390 without
 
     assert conditioned <= 10.0
     assert unconditioned > 700.0

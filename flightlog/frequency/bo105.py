@@ -3,9 +3,12 @@
 Linear aerodynamics with Padfield's Helisim derivatives at 80 kt
 (:mod:`flightlog.sim.flights`); one exponential sweep of 90 s from 0.3 to 12 rad/s on the
 swept control while the adapted holding pilot (:mod:`flightlog.sim.pilot`) keeps attitude
-and heading on the others, with a pilot's remnant there (random activity of 0.3 deg RMS up
-to 2 Hz, :func:`flightlog.sim.inputs.off_axis_activity`; without it the held controls would
-be exact functions of the swept one and nothing could be conditioned out); 1 % sensor noise.
+and heading on all axes, the swept one included: his corrections add to the sweep, as when
+a pilot flies a sweep by hand (the axes he may let go of for a 3211 diverge in 90 s, to
+60-110 deg of roll). On the controls other than the swept one he adds a remnant, random
+activity of 0.3 deg RMS up to 2 Hz (:func:`flightlog.sim.inputs.off_axis_activity`);
+without it the held controls would be exact functions of the swept one and nothing could
+be conditioned out. 1 % sensor noise.
 The exact responses are those of the bare airframe, ``C (j omega I - A)^-1 B`` with A and B
 of the linear model at its trim (:func:`flightlog.sim.linearize.linear_system`).
 """
@@ -17,7 +20,7 @@ import pandas as pd
 
 from flightlog.schema import CONTROLS
 from flightlog.sim.config import load_bo105
-from flightlog.sim.flights import AMPLITUDE, KNOT, MEASURED, flying
+from flightlog.sim.flights import AMPLITUDE, KNOT, MEASURED
 from flightlog.sim.helisim import helisim_derivatives, helisim_matrices, helisim_trim_attitude
 from flightlog.sim.inputs import Manoeuvre, off_axis_activity, schedule_inputs
 from flightlog.sim.linear import LinearModel, simulate_linear
@@ -28,9 +31,10 @@ from flightlog.sim.rigid_body import STATE_NAMES
 
 SPEED_KT = 80
 SWEEP = {"omega_min": 0.3, "omega_max": 12.0, "sweep_time": 90.0}
-#: Identification range inside the sweep's: its lowest 0.4 rad/s has three periods in the
-#: longest window (50 s) of the 100 s record. [rad/s]
-BAND = (0.4, 12.0)
+#: Identification range inside the sweep's. Below 0.7 rad/s the 1 deg sweep moves the
+#: aircraft by 10-15 deg in attitude and 6 m/s in speed, off its linearization, and the
+#: pilot's loop makes most of the control there. [rad/s]
+BAND = (0.7, 12.0)
 REMNANT = np.deg2rad(0.3)  # [rad] RMS
 #: The on-axis response of each control: heave, pitch, roll and yaw rate.
 ON_AXIS = {"theta0": "w", "theta1s": "q", "theta1c": "p", "theta0tr": "r"}
@@ -45,7 +49,7 @@ def sweep_flight(control: str, noise: float = 0.01, seed: int = 0, rate: float =
     a_matrix, _, speed = helisim_matrices(SPEED_KT)
     theta, phi = helisim_trim_attitude(a_matrix)
     model = LinearModel.from_derivatives(primed, speed, theta, phi, config=config)
-    pilot, free = adapted_pilot(model.state_derivative, model.trim_state, model.trim_controls,
+    pilot, _ = adapted_pilot(model.state_derivative, model.trim_state, model.trim_controls,
                                 model.jacobian, config)
     manoeuvres = [Manoeuvre(control, "sweep", 5.0, AMPLITUDE[control], **SWEEP)]
     remnant = {other: off_axis_activity(REMNANT, random_state=seed * 10 + k)
@@ -54,7 +58,7 @@ def sweep_flight(control: str, noise: float = 0.01, seed: int = 0, rate: float =
     frame = simulate_linear(primed, schedule_inputs(manoeuvres, remnant), duration,
                             speed=speed, theta=theta, phi=phi, config=config,
                             output_rate=rate, pilot=pilot,
-                            hands_off=flying(manoeuvres, free=free))
+                            hands_off=None)
     if noise > 0:
         frame = add_measurement_noise(frame, MEASURED, noise,
                                       random_state=np.random.default_rng(seed))

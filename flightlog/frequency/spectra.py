@@ -33,7 +33,8 @@ Conventions (Tischler & Remple [1], ch. 7-8; Bendat & Piersol [2], ch. 9 and 11)
   K overlapped segments are worth about K / 2.41 independent ones.
 - **Composite** [1, Sec. 8.6]: the spectral matrices of the window lengths are averaged at
   each frequency with weights ``1 / eps_r^2`` of that window there, a window taking part
-  only from two of its periods up (``omega >= 4 pi / T_w``). The composite response,
+  only from two of its periods up (``omega >= 4 pi / T_w``) and with at least
+  ``MIN_DEGREES`` degrees of freedom ``n_d - q + 1`` for its ``q`` inputs. The composite response,
   coherences and random error follow from the averaged matrix, with ``n_d`` the same
   weighted average of the windows' ``n_d``; the windows being cut from the same record,
   their errors are not independent and are not pooled as if they were.
@@ -64,6 +65,10 @@ OVERLAP = 0.8
 TAPER = "hann"
 #: Fewest periods of a frequency inside a window for the window to estimate it. [-]
 PERIODS_PER_WINDOW = 2.0
+#: Fewest degrees of freedom ``n_d - q + 1`` of a window for ``q`` inputs: a window with
+#: fewer averages than inputs gives a spectral matrix of too low a rank, and a coherence of
+#: one whatever the data. [-]
+MIN_DEGREES = 2.0
 #: Default number of window lengths of the composite. [-]
 WINDOW_COUNT = 5
 
@@ -329,15 +334,19 @@ def frequency_responses(inputs: np.ndarray, outputs: np.ndarray, rate: float,
     for k in range(outputs.shape[0]):
         chosen = [*range(inputs_count), inputs_count + k]
         matrices, weights, averages = [], [], []
-        for matrix, n_d, valid in per_window:
+        enough = [n_d - inputs_count + 1 >= MIN_DEGREES for _, n_d, _ in per_window]
+        for (matrix, n_d, valid), sufficient in zip(per_window, enough, strict=True):
             sub = matrix[:, chosen][:, :, chosen]
             error = _from_matrix(sub, np.full(frequency.size, n_d))["random_error"]
             matrices.append(sub)
-            weights.append(np.where(valid, 1.0 / np.maximum(error, 1e-12) ** 2, 0.0))
+            weights.append(np.where(valid & sufficient, 1.0 / np.maximum(error, 1e-12) ** 2,
+                                    0.0))
             averages.append(n_d)
         weights = np.array(weights)
-        # below every window's two periods the longest window alone
-        weights[0, weights.sum(axis=0) == 0.0] = 1.0
+        # below every window's two periods the longest window with the degrees of freedom
+        # (else the one with most averages) alone
+        fallback = enough.index(True) if any(enough) else len(per_window) - 1
+        weights[fallback, weights.sum(axis=0) == 0.0] = 1.0
         weights /= weights.sum(axis=0)
         matrix = np.einsum("wf,wfij->fij", weights, np.array(matrices))
         n_d = weights.T @ np.array(averages)
