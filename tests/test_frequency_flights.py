@@ -20,8 +20,8 @@ from flightlog.frequency.response import (
 from flightlog.schema import CONTROLS
 
 # measured J over 0.7-12 rad/s, conditioned on the other three controls and not
-MEASURED = {"theta0": (64.9, 21.7), "theta1s": (7.2, 3.6), "theta1c": (1.8, 6.8),
-            "theta0tr": (13.8, 38.6)}
+MEASURED = {"theta0": (37.0, 158.7), "theta1s": (7.2, 3.6), "theta1c": (1.8, 7.5),
+            "theta0tr": (13.8, 30.7)}
 
 
 @pytest.fixture(scope="module")
@@ -48,9 +48,8 @@ def test_on_axis_responses_against_the_exact(flights, control):
     j_conditioned, j_single = _cost(conditioned, exact), _cost(single, exact)
     assert j_conditioned == pytest.approx(measured_conditioned, rel=0.3)
     assert j_single == pytest.approx(measured_single, rel=0.3)
-    # close fits (J <= 50) once conditioned but heave on this flight (65; 19 and 5 on the
-    # flights of seeds 1 and 2), which is within the acceptable 100
-    assert j_conditioned <= (100.0 if control == "theta0" else 50.0)
+    # close fits (J <= 50) once conditioned; without, the held pitch biases heave (159)
+    assert j_conditioned <= 50.0
 
 
 def test_commands_write_response_and_metrics(flights, tmp_path):

@@ -7,8 +7,8 @@
     \\qquad W_\\gamma = \\left[1.58 \\left(1 - e^{-\\gamma^2}\\right)\\right]^2
 
 with magnitudes in dB, phases in degrees, ``W_g = 1``, ``W_p = 0.01745`` and ``n = 20``
-frequencies spaced evenly in log over the coherent range (the longest run of points with
-coherence at least 0.6) [1, Eq.
+frequencies spaced evenly in log over the coherent range (first to last point with coherence
+at least 0.6), of which those less coherent are left out (``n`` counts those kept) [1, Eq.
 10.17-10.19]. ``J <= 100`` is an acceptable fit, ``J <= 50`` a close one [1, Sec. 10.6].
 The coherence enters squared in the exponent, ``exp(-gamma^2)``, as published.
 
@@ -46,16 +46,12 @@ def coherence_weight(coherence: np.ndarray) -> np.ndarray:
 
 def coherent_range(frequency: np.ndarray, coherence: np.ndarray,
                    minimum: float = MIN_COHERENCE) -> tuple[float, float]:
-    """Ends of the longest run of grid points whose coherence is at least ``minimum``
-    (isolated coherent points outside it are not a range to fit on). [rad/s]"""
-    good = np.r_[False, np.asarray(coherence) >= minimum, False]
-    edges = np.flatnonzero(np.diff(good.astype(int)))
-    starts, stops = edges[::2], edges[1::2]
-    if starts.size == 0 or (stops - starts).max() < 2:
-        raise CostError(f"no coherent range: no two neighbouring points of {len(coherence)} "
-                        f"have coherence >= {minimum}")
-    longest = int(np.argmax(stops - starts))
-    return float(frequency[starts[longest]]), float(frequency[stops[longest] - 1])
+    """First and last grid frequency whose coherence is at least ``minimum``. [rad/s]"""
+    coherent = np.flatnonzero(np.asarray(coherence) >= minimum)
+    if coherent.size < 2:
+        raise CostError(f"no coherent range: {coherent.size} of {len(coherence)} points have "
+                        f"coherence >= {minimum}")
+    return float(frequency[coherent[0]]), float(frequency[coherent[-1]])
 
 
 def tischler_cost(frequency: np.ndarray, measured: np.ndarray, coherence: np.ndarray,
@@ -90,9 +86,13 @@ def tischler_cost(frequency: np.ndarray, measured: np.ndarray, coherence: np.nda
     grid = np.log(frequency)
     magnitude = np.interp(at, grid, 20.0 * np.log10(np.abs(measured)))
     phase = np.interp(at, grid, np.unwrap(np.angle(measured)))
-    weight = coherence_weight(np.interp(at, grid, coherence))
+    coherent = np.interp(at, grid, coherence)
+    keep = coherent >= MIN_COHERENCE
+    if not keep.any():
+        raise CostError(f"no cost frequency of {low:.3g}-{high:.3g} rad/s is coherent")
+    weight = coherence_weight(coherent)
     predicted = np.asarray(model(omega))
     gain_error = 20.0 * np.log10(np.abs(predicted)) - magnitude
     phase_error = np.rad2deg(np.angle(predicted * np.exp(-1j * phase)))
-    return float(20.0 / points * np.sum(
-        weight * (GAIN_WEIGHT * gain_error**2 + PHASE_WEIGHT * phase_error**2)))
+    terms = weight * (GAIN_WEIGHT * gain_error**2 + PHASE_WEIGHT * phase_error**2)
+    return float(20.0 / keep.sum() * np.sum(terms[keep]))
