@@ -18,6 +18,7 @@ import click
 
 from flightlog.atomic import write_csv
 from flightlog.cli_support import (
+    MANOEUVRES,
     flight_input,
     open_flight,
     parse_names,
@@ -30,12 +31,14 @@ from flightlog.errors import FlightLogError, FlightLogWarning
 
 # numpy, pyarrow, pint, scikit-learn, scipy and matplotlib are imported by the commands that
 # use them, so that `flightlog --help` starts fast and each command loads only what it needs
-METHODS = ("rbfn", "ols", "oem", "both", "all")
+METHODS = ("rbfn", "ols", "oem", "fdee", "both", "all")
 #: Commands defined in the packages they belong to, as "module:function", imported when used.
 PACKAGE_COMMANDS = {
     "batch": "flightlog.campaign.cli_batch:batch_command",
     "schedule": "flightlog.campaign.cli_schedule:schedule_command",
     "watch": "flightlog.live.cli:watch_command",
+    "frequency-response": "flightlog.frequency.cli:frequency_response_command",
+    "handling-qualities": "flightlog.frequency.cli:handling_qualities_command",
 }
 
 
@@ -215,11 +218,14 @@ def _cutoff(text: str | None) -> float | None:
 @click.option("--method", type=click.Choice(METHODS), default="rbfn", show_default=True,
               help="RBFN delta method, equation-error least squares, output-error maximum "
                    "likelihood (from the least-squares start, on the data as recorded; std "
-                   "from the Cramér-Rao bound corrected for coloured residuals), rbfn and ols "
-                   "side by side (both), or all three (all).")
+                   "from the Cramér-Rao bound corrected for coloured residuals), "
+                   "frequency-domain equation error (fdee: 0.1-2 Hz, each span transformed "
+                   "alone, trim and biases out by construction), rbfn and ols side by side "
+                   "(both), or rbfn, ols and oem (all).")
 @click.option("--window", help="Only samples in T0:T1 [s].")
-@click.option("--inputs", help="Comma-separated input columns [SI]. Default: u,v,w,p,q,r,"
-                               "theta0,theta1s,theta1c,theta0tr.")
+@click.option("--inputs", help="Comma-separated input columns [SI]. Default: u,v,w,p,q,r and "
+                               "the aircraft's controls (BO 105: theta0,theta1s,theta1c,"
+                               "theta0tr).")
 @click.option("--outputs", help="Comma-separated output columns [SI]. Default: X,Y,Z,L,M,N.")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of the network and the bootstrap.")
@@ -227,7 +233,7 @@ def _cutoff(text: str | None) -> float | None:
               type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="Segments CSV (flightlog segment): estimate on their spans, t_start to "
                    "analysis_end [s].")
-@click.option("--kind", type=click.Choice(["3211", "doublet", "sweep", "step"]),
+@click.option("--kind", type=click.Choice(MANOEUVRES),
               help="With --segments: only this kind of manoeuvre.")
 @click.option("--axis", metavar="CONTROL",
               help="With --segments: only manoeuvres on this control (a flight-table column, "
@@ -277,8 +283,10 @@ def estimate_command(flight: Path, mapping: Path | None, aircraft: str | None,
     columns = [c for c in ("segment", "derivative", "method", "value", "std", "ci_low",
                            "ci_high", "at_trim", "unit", "identifiable", "note")
                if c in derivatives]
-    filtered = (f", inputs and outputs low-passed at {options['lowpass']:g} Hz"
-                if options["lowpass"] else "")
+    filtered = ""  # output error and fdee fit the data as recorded
+    if options["lowpass"] and method not in ("oem", "fdee"):
+        filtered = (f", inputs and outputs low-passed at {options['lowpass']:g} Hz"
+                    + (" for rbfn and ols" if method == "all" else ""))
     print_frame(derivatives, f"{len(derivatives)} derivatives of {flight.name}{filtered}",
                 columns)
     for path in filter(None, (output, traces_path)):
@@ -308,7 +316,7 @@ def _chosen_segments(path: Path, table, kind: str | None, axis: str | None):
 @click.option("--segments", "segments_path", required=True,
               type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="Segments CSV (flightlog segment) of FLIGHT.")
-@click.option("--kind", type=click.Choice(["3211", "doublet", "sweep", "step"]),
+@click.option("--kind", type=click.Choice(MANOEUVRES),
               default="sweep", show_default=True, help="Manoeuvres to predict.")
 @click.option("--axis", metavar="CONTROL",
               help="Only manoeuvres on this control (a flight-table column, e.g. theta1s).")

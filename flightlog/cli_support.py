@@ -16,6 +16,9 @@ from rich.table import Table
 
 from flightlog.errors import FlightLogWarning
 
+#: Manoeuvre kinds the commands choose by (flightlog.segmentation finds these and trim points).
+MANOEUVRES = ("3211", "doublet", "multistep", "sweep", "step")
+
 stdout = Console(width=None if sys.stdout.isatty() else 140)
 stderr = Console(stderr=True)
 

@@ -39,7 +39,7 @@ from flightlog.units import derivative_unit
 #: (:func:`default_inputs`).
 DEFAULT_INPUTS = STATES + CONTROLS
 DEFAULT_OUTPUTS = FORCES + MOMENTS
-METHODS = ("rbfn", "ols", "oem", "both", "all")
+METHODS = ("rbfn", "ols", "oem", "fdee", "both", "all")
 NOISE_LAG = 0.1  # [s] over which flight motion stays correlated and sensor noise does not
 #: Default low-pass cutoff of inputs and outputs before a fit (``estimator.prefilter``). [Hz]
 #: Rigid-body responses to 3211s, doublets and sweeps lie below it; white sensor noise at
@@ -242,6 +242,8 @@ def estimate_flight(
             bias = Y.mean(axis=0) - coef @ X.mean(axis=0)
             for k, name in enumerate(outputs):
                 fits[name]["ols"] = X @ coef[k] + bias[k]
+    if method == "fdee":
+        results.append(_frequency_domain(time, raw, mask, inputs, outputs, scale))
     if method in ("oem", "all"):
         oem, oem_fits = _output_error(table, frame, time, mask, inputs, outputs, segments,
                                       dict(zip(ols.derivative, ols.value, strict=True)))
@@ -264,6 +266,20 @@ def estimate_flight(
         for o, i in zip(rows["output"], rows["input"], strict=True)]
     return Estimate(rows[COLUMNS], time[mask], traces, fits,
                     dict(zip(inputs, trim.tolist(), strict=True)), network)
+
+
+def _frequency_domain(time: np.ndarray, raw: np.ndarray, mask: np.ndarray, inputs: list[str],
+                      outputs: list[str], scale: np.ndarray) -> estimator.DerivativeTable:
+    """Frequency-domain equation error (:mod:`estimator.frequency_domain`) on the data as
+    recorded (its band leaves the noise out, no low-pass), each contiguous span of the chosen
+    samples (a segment, or the window) transformed on its own."""
+    from estimator.frequency_domain import frequency_domain_equation_error
+
+    rate = 1.0 / float(np.median(np.diff(time)))
+    groups = np.cumsum(np.concatenate([[0], np.diff(np.flatnonzero(mask)) > 1]))
+    return frequency_domain_equation_error(
+        raw[mask, :len(inputs)], raw[mask, len(inputs):], rate=rate, groups=groups,
+        input_names=inputs, output_names=outputs, output_scale=1.0 / scale)
 
 
 def _output_error(table, frame: pd.DataFrame, time: np.ndarray, mask: np.ndarray,

@@ -7,7 +7,7 @@ from __future__ import annotations
 import io
 import subprocess
 import sys
-from datetime import datetime
+import time
 from pathlib import Path
 
 import numpy as np
@@ -78,16 +78,28 @@ def test_watch_estimates_each_manoeuvre_of_a_flight_being_written(tmp_path):
     path = tmp_path / "live.mcap"
     signals = {name: frame[name].to_numpy() for name in frame.columns if name != "time"}
     write_mcap(frame["time"].to_numpy(), signals, tmp_path / "offline.mcap")  # the map
-    pace = 4.0  # 36 s of flight in 9 s
+    whole = tmp_path / "whole.mcap"  # in time order and small chunks, as a logger writes
+    write_mcap(frame["time"].to_numpy(), signals, whole, pace=1e6)
+    data = whole.read_bytes()
     log, rrd = tmp_path / "live.csv", tmp_path / "live.rrd"
     watch = subprocess.Popen(
         [str(BIN / "flightlog"), "watch", str(path), "--map",
          str(tmp_path / "offline.map.toml"), "--log-derivatives", str(log), "-o", str(rrd),
          "--method", "both"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert watch.stderr.readline().startswith("watching")  # set up, waiting for the file
-    write_mcap(frame["time"].to_numpy(), signals, path, pace=pace)
-    written = datetime.now().timestamp()  # the last message is in the file
-    out, err = watch.communicate(timeout=300)
+    try:
+        assert watch.stderr.readline().startswith("watching")  # set up, waiting for the file
+        # the first 25 s of the 36 s flight: the longitudinal 3211's window closes at 13.8 s
+        with path.open("wb") as stream:
+            stream.write(data[: len(data) * 25 // 36])
+            stream.flush()
+            deadline = time.monotonic() + 240
+            while not (log.exists() and "3211:theta1s" in log.read_text()):
+                assert time.monotonic() < deadline and watch.poll() is None, "not live"
+                time.sleep(0.2)
+            stream.write(data[len(data) * 25 // 36:])  # the rest, footer and all
+        out, err = watch.communicate(timeout=300)
+    finally:
+        watch.kill()  # on a failure above, not left following the file
     assert watch.returncode == 0, err
     rows = pd.read_csv(log)
     per_manoeuvre = rows[rows["method"] != "recursive"].copy()
@@ -104,11 +116,7 @@ def test_watch_estimates_each_manoeuvre_of_a_flight_being_written(tmp_path):
     assert len(both) == 240
     inside = (both["value_live"] - both["value"]).abs() <= 2 * both["std"]
     assert inside.all(), both.loc[~inside, ["segment", "derivative", "method"]]
-    # the first manoeuvre estimated while the flight was still being written (its window
-    # closed 13.8 s into the 36 s record); how soon is measured by tools/bench/bench_live.py
-    emitted = per_manoeuvre.groupby("input")["emitted_at"].first().map(
-        lambda text: datetime.fromisoformat(text).timestamp())
-    assert emitted["3211:theta1s"] < written
+    assert "3211:theta1c" not in per_manoeuvre["input"].iloc[:120].tolist()  # theta1s first
     assert rrd.exists() and not rrd.with_name(".live.rrd.part").exists()
     entities = {str(e) for e in RrdReader(rrd).stream().collect().schema().entity_paths()}
     assert "/signals/states/q" in entities

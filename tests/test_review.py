@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import warnings
 from pathlib import Path
 from types import SimpleNamespace
@@ -367,29 +368,71 @@ def test_fits_beside_measured(tmp_path):
 
 # --- layout ----------------------------------------------------------------------------------
 
+def blueprint_views(path: Path) -> dict[str, dict]:
+    """The recording's time-series and other views by name: origin, kind, and the time
+    ranges, legend and y axis their blueprint sets."""
+    reader = RrdReader(path)
+    (blueprint,) = reader.blueprints()
+    assert blueprint.application_id == "flightlog"
+    parts: dict[str, dict] = {}
+    for chunk in reader.stream(store=blueprint).to_chunks():
+        batch = chunk.to_record_batch()
+        entity = str(chunk.entity_path)
+        if not entity.startswith("/view/"):
+            if "TimePanelBlueprint:timeline" in batch.schema.names:
+                assert batch.column("TimePanelBlueprint:timeline").to_pylist()[0] == \
+                    ["flight_time"]
+            continue
+        view = parts.setdefault(entity.split("/")[2], {})
+        for name in batch.schema.names:
+            if ":" in name and not name.startswith("rerun."):
+                view[name.split(":", 1)[1] if "ViewBlueprint" in name else name] = \
+                    batch.column(name).to_pylist()[0]
+    return {v["display_name"][0]: v for v in parts.values() if "display_name" in v}
+
+
 def test_blueprint_saved_with_the_recording(tmp_path):
     path = write_review(synthetic_table(start_ns=1_700_000_000_000_000_000), tmp_path / "r.rrd",
                         derivatives=DERIVATIVES, segments=SEGMENTS,
                         traces={"X_u": np.zeros(1001)})
-    reader = RrdReader(path)
-    (blueprint,) = reader.blueprints()
-    assert blueprint.application_id == "flightlog"
-    views = {}
-    for chunk in reader.stream(store=blueprint).to_chunks():
-        batch = chunk.to_record_batch()
-        if "ViewBlueprint:display_name" in batch.schema.names:
-            name = batch.column("ViewBlueprint:display_name").to_pylist()[0][0]
-            views[name] = batch.column("ViewBlueprint:space_origin").to_pylist()[0][0]
-        if "TimePanelBlueprint:timeline" in batch.schema.names:
-            assert batch.column("TimePanelBlueprint:timeline").to_pylist()[0] == ["flight_time"]
-    assert views["controls [rad]"] == "/signals/controls"
-    assert views["velocities [m/s]"] == "/signals/states"
-    assert views["forces [N]"] == "/signals/loads"
-    assert views["segment log"] == "/segments/log"
-    assert views["segments"] == "/docs/segments"
-    assert views["X_u"] == "/derivatives/X/X_u"
-    assert views["[rad/s]"] == "/signals/other"
-    assert views["derivatives"] == "/docs/derivatives"
+    views = blueprint_views(path)
+    origins = {name: view["space_origin"][0] for name, view in views.items()}
+    assert origins["controls [rad]"] == "/signals/controls"
+    assert origins["velocities [m/s]"] == "/signals/states"
+    assert origins["forces [N]"] == "/signals/loads"
+    assert origins["segment log"] == "/segments/log"
+    assert origins["segments"] == "/docs/segments"
+    assert origins["X_u [1/s]"] == "/derivatives/X/X_u"
+    assert origins["[rad/s]"] == "/signals/other"
+    assert origins["derivatives"] == "/docs/derivatives"
+    assert origins["derivative table"] == "/derivative_table"
+
+
+def test_every_plot_shows_the_whole_record_names_its_unit_and_places_its_legend(tmp_path):
+    path = write_review(synthetic_table(start_ns=1_700_000_000_000_000_000), tmp_path / "r.rrd",
+                        derivatives=DERIVATIVES, segments=SEGMENTS,
+                        traces={"X_u": np.linspace(-0.03, -0.01, 1001)})
+    plots = {name: view for name, view in blueprint_views(path).items()
+             if view["class_identifier"] == ["TimeSeries"]}
+    assert len(plots) >= 7  # by name: the manoeuvre strip is on two tabs
+    for name, view in plots.items():
+        # both ends unbounded: the whole record, not a window trailing the cursor
+        assert view["VisibleTimeRanges:ranges"] == [
+            {"timeline": "flight_time", "range": {"start": None, "end": None}}], name
+        # and the time axis spans it, 0 to 10 s [ns], zoomable
+        assert view["TimeAxis:view_range"] == [{"start": 0, "end": 10_000_000_000}], name
+        assert view["TimeAxis:zoom_lock"] == [False], name
+        assert "PlotLegend:visible" in view, name
+        if view["PlotLegend:visible"] == [True]:
+            assert view["PlotLegend:corner"] == [2], name  # the right top corner
+        assert re.search(r"\[.+\]", name) or name.startswith("manoeuvres:"), name
+    derivative = plots["X_u [1/s]"]
+    assert derivative["PlotLegend:visible"] == [False]  # names on hover, covering nothing
+    # y fitted to the trace (-0.03 to -0.01) and the estimates with their intervals (-0.03
+    # to -0.015), 15 % of the spread beside
+    low, high = derivative["ScalarAxis:range"][0]
+    assert low == pytest.approx(-0.03 - 0.15 * 0.02 - 0.0, abs=1e-3)
+    assert high == pytest.approx(-0.01 + 0.15 * 0.02, abs=1e-3)
 
 
 # --- bad input -------------------------------------------------------------------------------
@@ -508,3 +551,15 @@ def test_a_segment_on_no_column_of_the_flight_is_an_error(tmp_path):
                                              r"flight \(de da throttle\)"):
         write_review(fixed_wing_table(), tmp_path / "r.rrd", segments=segments)
     assert not (tmp_path / "r.rrd").exists()
+
+
+def test_derivative_table_has_a_row_per_derivative_and_method(tmp_path):
+    store = read_store(write_review(synthetic_table(), tmp_path / "r.rrd",
+                                    derivatives=DERIVATIVES))
+    index, names = rows(store, "/derivative_table", "derivative", index="derivative_row")
+    _, methods = rows(store, "/derivative_table", "method", index="derivative_row")
+    _, values = rows(store, "/derivative_table", "value", index="derivative_row")
+    assert list(index) == [0, 1, 2]
+    # grouped by derivative, in the order they first come
+    assert [(n[0], m[0], v[0]) for n, m, v in zip(names, methods, values, strict=True)] == [
+        ("X_u", "rbfn", -0.02), ("X_u", "ols", -0.025), ("X_theta1s", "rbfn", 5.0)]

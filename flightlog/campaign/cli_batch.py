@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from flightlog.cli_support import print_frame, stderr, stdout
+from flightlog.cli_support import MANOEUVRES, print_frame, stderr, stdout
 
 STATUSES = ("ok", "partial", "error", "skipped")
 
@@ -21,7 +21,7 @@ STATUSES = ("ok", "partial", "error", "skipped")
                                        "*.map.toml in its folder.")
 @click.option("--aircraft", help="Aircraft TOML or built-in name for every recording. "
                                  "Default: aircraft.toml beside each, else its map's.")
-@click.option("--kind", type=click.Choice(["3211", "doublet", "sweep", "step"]),
+@click.option("--kind", type=click.Choice(MANOEUVRES),
               default="3211", show_default=True,
               help="Manoeuvres to estimate on: each alone and all together.")
 @click.option("--method", type=click.Choice(["rbfn", "ols", "both"]), default="rbfn",

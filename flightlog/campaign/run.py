@@ -38,7 +38,7 @@ from flightlog.estimation import LOWPASS, METHODS, estimate_flight, sample_mask
 from flightlog.ingest import OUTPUT_FORMATS, load_flight, read_flight, write_flight
 from flightlog.schema import META_AIRCRAFT, table_metadata
 
-KINDS = ("3211", "doublet", "sweep", "step")
+KINDS = ("3211", "doublet", "multistep", "sweep", "step")
 #: Columns that may hold the altitude of a flight table, in order of preference. [m]
 ALTITUDE_COLUMNS = ("altitude", "h", "alt")
 #: Column that holds the airspeed, when recorded; else V is the speed sqrt(u^2+v^2+w^2). [m/s]

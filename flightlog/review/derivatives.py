@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -23,6 +24,8 @@ from flightlog.review.series import (
 TRACE_COLOR = (31, 119, 180)
 ESTIMATE_COLORS = {"rbfn": (255, 127, 14), "ols": (44, 160, 44)}
 INTERVAL_COLOR = (150, 150, 150)
+#: A method's 95 % interval: its estimate's colour, paler (dashed lines are not in Rerun 0.41).
+INTERVAL_COLORS = {"rbfn": (255, 190, 130), "ols": (150, 215, 150)}
 MEASURED_COLOR = (90, 90, 90)
 
 
@@ -43,8 +46,9 @@ def _label(name: str, unit: str) -> str:
 
 def send_derivatives(recording: rr.RecordingStream, frame: pd.DataFrame | None,
                      traces: dict[str, Series], timebase: Timebase, span: tuple[float, float],
-                     step: int | None) -> dict[str, list[str]]:
-    """Log trace, estimates and intervals of every derivative; return names by output.
+                     step: int | None) -> tuple[dict[str, list[str]], dict[str, Panel]]:
+    """Log trace, estimates and intervals of every derivative; return names by output, and
+    each derivative's :class:`Panel`.
 
     Each estimate is a constant line over the time its trace covers (the flight if there is
     no trace); in a per-segment table (column ``segment``) each segment's estimate is a line
@@ -55,6 +59,8 @@ def send_derivatives(recording: rr.RecordingStream, frame: pd.DataFrame | None,
     if frame is None:
         frame = pd.DataFrame(columns=list(DERIVATIVE_COLUMNS))
     by_output: dict[str, list[str]] = {}
+    panels: dict[str, Panel] = {}
+    table_rows: list[rr.AnyValues] = []
     per_segment = "segment" in frame.columns
     for name in dict.fromkeys([*frame["derivative"], *traces]):
         rows = frame[frame["derivative"] == name]
@@ -83,7 +89,45 @@ def send_derivatives(recording: rr.RecordingStream, frame: pd.DataFrame | None,
                            covered)
         if described is not None:
             recording.log(entity, _properties(described, unit), static=True, strict=True)
-    return by_output
+        table_rows += [_table_row(row, unit) for row in
+                       frame[frame["derivative"] == name].itertuples()]
+        shown = [v for e in estimates for v in e[1:]]
+        if name in traces:
+            shown += list(np.nanpercentile(traces[name][1], [1, 99])
+                          if np.isfinite(traces[name][1]).any() else [])
+        if per_segment:
+            shown += [*described_rows(frame, name)]
+        panels[name] = Panel(_label(name, unit), y_range(shown))
+    for index, row in enumerate(table_rows):  # the table: one row per derivative and method
+        recording.set_time(paths.TABLE_ROW, sequence=index)
+        recording.log(paths.DERIVATIVE_TABLE, row, strict=True)
+    recording.reset_time()
+    return by_output, panels
+
+
+@dataclass(frozen=True)
+class Panel:
+    """How one derivative's plot is shown: its title (with the unit) and its y range."""
+
+    title: str
+    y_range: tuple[float, float] | None
+
+
+def y_range(values: list[float], margin: float = 0.15) -> tuple[float, float] | None:
+    """A y range holding ``values`` (estimates, interval ends, the trace's 1st to 99th
+    percentile) with ``margin`` of their spread beside them; None without a finite value."""
+    finite = [float(v) for v in values if v is not None and math.isfinite(float(v))]
+    if not finite:
+        return None
+    low, high = min(finite), max(finite)
+    pad = margin * (high - low) if high > low else max(abs(high) * 0.1, 1e-9)
+    return low - pad, high + pad
+
+
+def described_rows(frame: pd.DataFrame, name: str) -> list[float]:
+    """Every estimate and interval end of derivative ``name`` in ``frame``."""
+    rows = frame[frame["derivative"] == name]
+    return [*rows["value"], *rows["ci_low"], *rows["ci_high"]]
 
 
 def _send_per_segment(recording: rr.RecordingStream, entity: str, rows: pd.DataFrame,
@@ -127,8 +171,9 @@ def _send_estimate(recording: rr.RecordingStream, entity: str, method: str,
     if math.isfinite(low) or math.isfinite(high):
         target = f"{entity}/{interval_name(method)}"
         send_scalars(recording, target, indexes, np.tile([low, high], (2, 1)))
+        pale = INTERVAL_COLORS.get(method, INTERVAL_COLOR)
         recording.log(target, rr.SeriesLines(names=[f"ci_low ({method})", f"ci_high ({method})"],
-                                             colors=[INTERVAL_COLOR, INTERVAL_COLOR]),
+                                             colors=[pale, pale]),
                       static=True, strict=True)
 
 
@@ -138,6 +183,19 @@ def _properties(row: pd.Series, unit: str) -> rr.AnyValues:
         if key in row and not _missing(row[key]):
             described[key] = str(row[key])
     return rr.AnyValues(**described)
+
+
+def _table_row(row, unit: str) -> rr.AnyValues:
+    """A derivative-table row: numbers as numbers (sortable), the rest as text."""
+    values = {"derivative": str(row.derivative), "method": str(row.method), "unit": unit}
+    for key in ("value", "std", "ci_low", "ci_high", "at_trim"):
+        number = getattr(row, key, math.nan)
+        if not _missing(number):
+            values[key] = float(number)
+    for key in ("identifiable", "note", "segment"):
+        if hasattr(row, key) and not _missing(getattr(row, key)):
+            values[key] = str(getattr(row, key))
+    return rr.AnyValues(**values)
 
 
 def _missing(value: object) -> bool:

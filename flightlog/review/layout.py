@@ -14,11 +14,25 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import rerun.blueprint as rrb
 
 from flightlog.review import paths
 from flightlog.review.series import FLIGHT_TIME
+
+#: Every plot holds the data of the whole record, not of a window trailing the time cursor.
+WHOLE_RECORD = rrb.VisibleTimeRange(FLIGHT_TIME, start=rrb.TimeRangeBoundary.infinite(),
+                                    end=rrb.TimeRangeBoundary.infinite())
+#: Plots of a few named signals keep a legend, in a corner; a derivative's plot has none
+#: (its lines are named on hover), so that it covers nothing.
+SMALL_LEGEND = rrb.PlotLegend(corner=rrb.components.Corner2D.RightTop, visible=True)
+NO_LEGEND = rrb.PlotLegend(visible=False)
+#: The derivative table's columns, in the order shown.
+TABLE_COLUMNS = ("derivative", "method", "value", "std", "ci_low", "ci_high", "unit",
+                 "identifiable", "note", "at_trim", "segment")
+INDICATOR_TITLE = ("manoeuvres: 1 during the input, 0.5 in the free response after it "
+                   "(colours as the controls below)")
 
 
 @dataclass
@@ -31,6 +45,9 @@ class Contents:
     other_units: dict[str, str] = field(default_factory=dict)
     lanes: list[str] = field(default_factory=list)
     derivatives: dict[str, list[str]] = field(default_factory=dict)
+    panels: dict[str, Any] = field(default_factory=dict)  # derivative -> title and y range
+    units: dict[str, str] = field(default_factory=dict)  # of the fitted outputs
+    span: tuple[float, float] | None = None  # [s] of the record: each plot's time axis
     fits: list[str] = field(default_factory=list)
     documents: list[str] = field(default_factory=list)
 
@@ -42,51 +59,85 @@ def _signal_views(contents: Contents, groups: tuple[str, ...]) -> list[rrb.TimeS
         for title, names in contents.groups[group].items():
             present = [paths.signal(n, controls) for n in names if n in contents.signals]
             if present:
-                views.append(rrb.TimeSeriesView(name=title, origin=f"/signals/{group}",
-                                                contents=present))
+                views.append(_plot(contents, title, f"/signals/{group}", present))
     return views
 
 
 def _indicator_view(contents: Contents) -> list[rrb.TimeSeriesView]:
     if not contents.lanes:
         return []
-    return [rrb.TimeSeriesView(name="manoeuvres (1 input, 0.5 analysis)",
-                               origin="/segments/indicator")]
+    return [_plot(contents, INDICATOR_TITLE, "/segments/indicator", legend=NO_LEGEND,
+                  axis_y=rrb.ScalarAxis(range=(-0.1, 1.1), zoom_lock=True))]
+
+
+def _plot(contents: Contents, name: str, origin: str, shown: list[str] | None = None, *,
+          legend: rrb.PlotLegend = SMALL_LEGEND, axis_y: rrb.ScalarAxis | None = None
+          ) -> rrb.TimeSeriesView:
+    """A time series plot of the whole record: all its data, its time axis from the first
+    sample to the last (the reader may zoom), the legend placed."""
+    axis_x = None
+    if contents.span is not None:
+        start, end = (rrb.TimeRangeBoundary.absolute(seconds=t) for t in contents.span)
+        axis_x = rrb.TimeAxis(view_range=rrb.TimeRange(start=start, end=end), zoom_lock=False)
+    return rrb.TimeSeriesView(name=name, origin=origin, contents=shown or "$origin/**",
+                              time_ranges=WHOLE_RECORD, axis_x=axis_x, plot_legend=legend,
+                              axis_y=axis_y)
+
+
+def _derivative_view(contents: Contents, output: str, name: str) -> rrb.TimeSeriesView:
+    """One derivative: title with its unit, no legend (names on hover), y fitted to it."""
+    panel = contents.panels.get(name)
+    axis = (rrb.ScalarAxis(range=panel.y_range, zoom_lock=False)
+            if panel is not None and panel.y_range is not None else None)
+    return _plot(contents, panel.title if panel else name, paths.derivative(output, name),
+                 legend=NO_LEGEND, axis_y=axis)
 
 
 def _tab(name: str, views: list) -> list[rrb.Vertical]:
     return [rrb.Vertical(*views, name=name)] if views else []
 
 
-def blueprint(contents: Contents) -> rrb.Blueprint:
-    """The layout for a review holding ``contents``."""
+def blueprint(contents: Contents, active: str | None = None) -> rrb.Blueprint:
+    """The layout for a review holding ``contents``, open on tab ``active`` (its name, or
+    ``derivatives/OUTPUT``; default the first)."""
+    top, _, inner = (active or "").partition("/")
     tabs = _tab("states & controls",
                 _indicator_view(contents) + _signal_views(contents, ("controls", "states")))
     tabs += _tab("loads", _indicator_view(contents)
                  + _signal_views(contents, ("accelerations", "loads")))
     derivative_tabs = [
-        rrb.Grid(*[rrb.TimeSeriesView(name=name, origin=paths.derivative(output, name))
-                   for name in names], name=output)
+        rrb.Grid(*[_derivative_view(contents, output, name) for name in names],
+                 name=output)
         for output, names in contents.derivatives.items()
     ]
     if derivative_tabs:
-        tabs.append(rrb.Tabs(*derivative_tabs, name="derivatives"))
+        outputs = list(contents.derivatives)
+        tabs.append(rrb.Tabs(*derivative_tabs, name="derivatives",
+                             active_tab=outputs.index(inner) if inner in outputs else 0))
+        tabs.append(rrb.DataframeView(
+            origin=paths.DERIVATIVE_TABLE, name="derivative table",
+            query=rrb.archetypes.DataframeQuery(
+                timeline=paths.TABLE_ROW,
+                select=[f"{paths.DERIVATIVE_TABLE}:{column}" for column in TABLE_COLUMNS])))
     if contents.fits:
-        tabs.append(rrb.Grid(*[rrb.TimeSeriesView(name=f"{output} fit",
-                                                  origin=f"/fit/{paths.part(output)}")
+        tabs.append(rrb.Grid(*[_plot(contents, f"{output} fit [{contents.units.get(output, '')}]",
+                                     f"/fit/{paths.part(output)}")
                                for output in contents.fits], name="fits"))
     units = sorted(set(contents.other_units.values()))
     tabs += _tab("other signals", [
-        rrb.TimeSeriesView(name=f"[{unit}]" if unit else "other", origin="/signals/other",
-                           contents=[f"/signals/other/{paths.part(n)}"
-                                     for n, u in contents.other_units.items()
-                                     if u == unit])
+        _plot(contents, f"[{unit}]" if unit else "other", "/signals/other",
+              [f"/signals/other/{paths.part(n)}" for n, u in contents.other_units.items()
+               if u == unit])
         for unit in units
     ])
     side = [rrb.TextLogView(name="segment log", origin=paths.SEGMENT_LOG)] if contents.lanes else []
     if contents.documents:
         side.append(rrb.Tabs(*[rrb.TextDocumentView(name=name, origin=paths.document(name))
                                for name in contents.documents], name="documents"))
-    main = rrb.Tabs(*tabs, active_tab=0, name="review")
+    names = [tab.name for tab in tabs]
+    main = rrb.Tabs(*tabs, active_tab=names.index(top) if top in names else 0, name="review")
     root = rrb.Horizontal(main, rrb.Vertical(*side), column_shares=[3, 1]) if side else main
-    return rrb.Blueprint(root, rrb.TimePanel(timeline=FLIGHT_TIME), collapse_panels=False)
+    # the plots get the room: the blueprint tree, the selection and the streams folded away
+    return rrb.Blueprint(root, rrb.BlueprintPanel(state="collapsed"),
+                         rrb.SelectionPanel(state="collapsed"),
+                         rrb.TimePanel(timeline=FLIGHT_TIME, state="collapsed"))

@@ -8,6 +8,9 @@
     /derivatives/<output>/<derivative>   delta-method trace; children mean, ci, ols, ols_ci,
                                          and segments_<method>/<segment>{,/ci} per segment
     /fit/<output>/{measured,rbfn,ols}
+    /derivative_table                    one row per derivative and method on the timeline
+                                         derivative_row: value, std, ci_low, ci_high, unit,
+                                         identifiable, note (the dataframe tab)
     /docs/<name>                         static markdown documents
 """
 
@@ -61,6 +64,27 @@ def signal_groups(controls: Mapping[str, str]) -> dict[str, dict[str, tuple[str,
     return {**SIGNAL_GROUPS, "controls": plots}
 
 
+#: Colours of the lines of one plot, in their order (the Tableau palette): the signals that
+#: share a plot never share a colour, and each control's manoeuvre indicator has its colour,
+#: so that the manoeuvre strip needs no legend of its own. Trim points are grey.
+PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+           (140, 86, 75), (227, 119, 194), (188, 189, 34))
+TRIM_COLOR = (127, 127, 127)
+
+
+def series_color(name: str, controls: tuple[str, ...]) -> tuple[int, int, int] | None:
+    """The colour of column (or indicator lane) ``name``: its place in its plot, a control's
+    in ``controls``; None for the columns of no plot (their own colours)."""
+    if name == "trim":
+        return TRIM_COLOR
+    plots = [controls, *(names for group, plot in SIGNAL_GROUPS.items() if group != "controls"
+                         for names in plot.values())]
+    for names in plots:
+        if name in names:
+            return PALETTE[names.index(name) % len(PALETTE)]
+    return None
+
+
 def indicator(lane: str) -> str:
     """Entity of the manoeuvre indicator of control ``lane`` (or ``trim``)."""
     return f"/segments/indicator/{part(lane)}"
@@ -74,6 +98,11 @@ def derivative(output: str, name: str) -> str:
 def fit(output: str, model: str) -> str:
     """Entity of the measured (``model="measured"``) or predicted ``output``."""
     return f"/fit/{part(output)}/{part(model)}"
+
+
+DERIVATIVE_TABLE = "/derivative_table"
+#: Timeline of the derivative table's rows (0, 1, ...: one per derivative and method).
+TABLE_ROW = "derivative_row"
 
 
 def document(name: str) -> str:

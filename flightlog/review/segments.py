@@ -63,7 +63,8 @@ def send_segments(recording: rr.RecordingStream, manoeuvres: list[Manoeuvre],
         breaks, levels = indicator([m for m in manoeuvres if m.lane == lane], span)
         send_scalars(recording, entity, timebase.columns(breaks), levels)
         recording.log(entity, rr.SeriesLines(names=f"{lane} manoeuvre",
-                                             interpolation_mode="StepAfter"),
+                                             interpolation_mode="StepAfter",
+                                             colors=paths.series_color(lane, controls)),
                       static=True, strict=True)
     return lanes
 

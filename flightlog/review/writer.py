@@ -44,6 +44,7 @@ def write_review(
     decimate: int | None = None,
     *,
     name: str | None = None,
+    active: str | None = None,
 ) -> Path:
     """Write a Rerun recording (``.rrd``) for reviewing a flight, with a ready layout.
 
@@ -77,6 +78,9 @@ def write_review(
         stands for is). Default: every sample.
     name : str, optional
         Recording name shown in the viewer; default the source recording's file name.
+    active : str, optional
+        The tab the viewer opens on (``"loads"``, or ``"derivatives/M"`` for a derivative
+        output's tab); default the first, states and controls.
 
     Returns
     -------
@@ -122,17 +126,19 @@ def write_review(
         recording.save(temporary)
         try:
             _send_properties(recording, metadata, name, step)
-            contents = Contents(groups=paths.signal_groups(controls))
+            contents = Contents(groups=paths.signal_groups(controls), span=span)
             contents.signals, contents.other_units = _send_signals(recording, table, time,
                                                                    timebase, step,
                                                                    tuple(controls))
             contents.lanes = send_segments(recording, manoeuvres, timebase, span, named)
-            contents.derivatives = send_derivatives(recording, frame, trace_series, timebase,
-                                                    span, step)
+            contents.derivatives, contents.panels = send_derivatives(
+                recording, frame, trace_series, timebase, span, step)
             contents.fits = send_fits(recording, table, fit_series, timebase, step)
+            contents.units = {name: schema.unit_of(table, name) or "" for name in contents.fits}
             contents.documents = _send_documents(recording, table, metadata, frame, manoeuvres,
                                                  fit_series)
-            recording.send_blueprint(blueprint(contents), make_active=True, make_default=True)
+            recording.send_blueprint(blueprint(contents, active), make_active=True,
+                                     make_default=True)
             recording.flush()
         finally:
             recording.disconnect()
@@ -183,7 +189,9 @@ def _send_signals(recording: rr.RecordingStream, table: pa.Table, time: np.ndarr
         send_scalars(recording, entity, indexes, values)
         described = schema.field_metadata(table, column)
         unit = described.get("unit", "")
-        style = rr.SeriesLines(names=f"{column} [{unit}]" if unit else column)
+        color = paths.series_color(column, controls)
+        style = rr.SeriesLines(names=f"{column} [{unit}]" if unit else column,
+                               colors=color)
         extra = [rr.AnyValues(**described)] if described else []
         recording.log(entity, style, *extra, static=True, strict=True)
         if entity.startswith("/signals/other/"):

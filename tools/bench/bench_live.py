@@ -1,0 +1,98 @@
+"""Live estimation: latency of each manoeuvre's derivatives, throughput, CPU and memory.
+
+A BO 105 flight with a 3211 on each of two controls is written as a logger writes it
+(``flightlog.mcap_writer.write_mcap(..., pace=N)``: time 0 is the wall clock when writing
+begins, so record time ``t`` is written at ``start + t / N``) while ``flightlog watch`` follows
+it in its own process. Latency: ``emitted_at`` of a manoeuvre's rows in ``LIVE.csv`` less the
+moment the last sample of its analysis window was written; at 1x and ``--speedup`` real time.
+Throughput: the logger layout (700 messages/s) at the pace that makes ``--rate`` messages/s,
+over ``--minutes`` of flight; the watcher's CPU time over its wall time, and its peak
+resident memory.
+
+    python -m tools.bench.bench_live [--speedup 10] [--rate 5000] [--minutes 5] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from flightlog.mcap_writer import LOGGER_TOPICS, write_mcap
+from flightlog.sim.flights import AMPLITUDE, fly
+from flightlog.sim.inputs import Manoeuvre
+from tools.bench.machine import machine
+
+FLIGHTLOG = Path(sys.executable).with_name("flightlog")
+
+
+def flight(minutes: float | None = None) -> pd.DataFrame:
+    """Two 3211s (longitudinal, lateral cyclic) 15.5 s apart, repeated to ``minutes``."""
+    duration = 36.0 if minutes is None else minutes * 60.0
+    starts = np.arange(5.0, duration - 15.0, 15.5)
+    controls = ("theta1s", "theta1c")
+    manoeuvres = [Manoeuvre(controls[i % 2], "3211", start, AMPLITUDE[controls[i % 2]],
+                            pulse_width=0.5, ramp_time=0.1) for i, start in enumerate(starts)]
+    frame, _ = fly(manoeuvres, duration, model="helisim", speed=41.2, noise=0.01, seed=0)
+    return frame
+
+
+def watched(frame: pd.DataFrame, folder: Path, pace: float) -> dict:
+    """Write ``frame`` at ``pace`` while ``flightlog watch`` follows it; what it measured."""
+    path = folder / f"live_{pace:g}x.mcap"
+    signals = {n: frame[n].to_numpy() for n in frame.columns if n != "time"}
+    write_mcap(frame["time"].to_numpy()[:400], {n: v[:400] for n, v in signals.items()},
+               folder / "map.mcap")  # the channel map, written ahead
+    log = folder / f"live_{pace:g}x.csv"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    watch = subprocess.Popen([str(FLIGHTLOG), "watch", str(path), "--map",
+                              str(folder / "map.map.toml"), "--log-derivatives", str(log)],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    watch.stderr.readline()  # "watching ...": set up, waiting for the file
+    started = time.time()
+    write_mcap(frame["time"].to_numpy(), signals, path, pace=pace)
+    written = time.time()
+    watch.wait(timeout=600)
+    finished = time.time()
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    rows = pd.read_csv(log)
+    manoeuvres = rows[rows["method"] != "recursive"].groupby("segment").first()
+    emitted = manoeuvres["emitted_at"].map(lambda s: datetime.fromisoformat(s).timestamp())
+    latency = emitted - (started + manoeuvres["analysis_end"] / pace)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"pace": pace, "messages_per_s": sum(t.rate_hz for t in LOGGER_TOPICS) * pace,
+            "flight_s": float(frame["time"].iloc[-1]), "manoeuvres": len(manoeuvres),
+            "latency_median_s": float(latency.median()), "latency_max_s": float(latency.max()),
+            "cpu_cores": cpu / (finished - started), "after_last_write_s": finished - written,
+            "peak_mb": after.ru_maxrss / 1024}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--speedup", type=float, default=10.0)
+    parser.add_argument("--rate", type=float, default=5000.0, help="messages/s of input")
+    parser.add_argument("--minutes", type=float, default=5.0)
+    parser.add_argument("--quick", action="store_true", help="no 1x run; 1 minute")
+    args = parser.parse_args()
+    print(machine(), flush=True)
+    layout = sum(t.rate_hz for t in LOGGER_TOPICS)
+    results = []
+    with tempfile.TemporaryDirectory() as folder:
+        short = flight()
+        for pace in ([] if args.quick else [1.0]) + [args.speedup]:
+            results.append(watched(short, Path(folder), pace))
+        long = flight(1.0 if args.quick else args.minutes)
+        results.append(watched(long, Path(folder), args.rate / layout))
+    print(pd.DataFrame(results).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+
+
+if __name__ == "__main__":
+    main()

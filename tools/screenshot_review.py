@@ -1,0 +1,107 @@
+"""Screenshots of every tab of the bundled flight's review, in the Rerun web viewer in a real
+headless browser: the pictures of ``docs/review.md``.
+
+The demo's review (the 80 kt 3211 flight, its segments, both methods' derivatives, traces and
+fits) is written once per tab, each opening on that tab (``write_review(..., active=TAB)``);
+``rerun REVIEW.rrd --web-viewer --renderer webgl`` serves it, and Chromium (Debian's
+``chromium``, driven by Playwright, WebGL through SwiftShader) shows it at ``--size`` and
+writes the PNG once the viewer has drawn it. Needs ``pip install -e ".[screenshots]"`` and
+``apt install chromium``; not part of the tests.
+
+    python -m tools.screenshot_review [--out docs/review] [--size 1600x1000] [--wait 12]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+from flightlog import read_flight, segment
+from flightlog.errors import FlightLogWarning
+from flightlog.estimation import estimate_flight
+from flightlog.review import from_estimate, write_review
+
+ROOT = Path(__file__).resolve().parents[1]
+FLIGHT = ROOT / "fixtures" / "bo105_80kt_3211"
+RERUN = Path(sys.executable).with_name("rerun")
+CHROMIUM = "/usr/bin/chromium"
+#: Each tab, and the file its picture goes to.
+TABS = {"states & controls": "states_controls", "loads": "loads",
+        "derivatives/M": "derivatives_M", "derivatives/X": "derivatives_X",
+        "derivative table": "derivative_table", "fits": "fits"}
+BROWSER_FLAGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox",
+                 "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync", "--no-first-run", "--disable-quic"]
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def reviews(folder: Path) -> dict[str, Path]:
+    """The demo's review, once per tab, each opening on it."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FlightLogWarning)
+        table = read_flight(FLIGHT.with_suffix(".mcap"), FLIGHT.with_suffix(".map.toml"))
+    segments = segment(table)
+    estimate = estimate_flight(table, segments=segments[segments["kind"] == "3211"],
+                               method="both", with_fits=True)
+    return {tab: write_review(table, folder / f"{name}.rrd", segments=segments,
+                              active=tab, **from_estimate(estimate))
+            for tab, name in TABS.items()}
+
+
+def shoot(recording: Path, picture: Path, size: tuple[int, int], wait: float) -> None:
+    """Serve ``recording`` in the web viewer and save what the browser shows."""
+    from playwright.sync_api import sync_playwright
+
+    web, grpc = free_port(), free_port()
+    viewer = subprocess.Popen([str(RERUN), str(recording), "--web-viewer", "--renderer",
+                               "webgl", "--web-viewer-port", str(web), "--port", str(grpc)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)  # the viewer binary and its wrapper
+    try:
+        time.sleep(2.0)  # the servers up
+        url = (f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy")
+        with sync_playwright() as playwright:
+            browser = playwright.chromium.launch(executable_path=CHROMIUM, headless=True,
+                                                 args=BROWSER_FLAGS)
+            page = browser.new_page(viewport={"width": size[0], "height": size[1]})
+            page.goto(url)
+            page.wait_for_selector("canvas", timeout=60_000)
+            time.sleep(wait)  # the viewer loads the data and draws it
+            page.screenshot(path=str(picture))
+            browser.close()
+    finally:
+        os.killpg(viewer.pid, signal.SIGTERM)
+        viewer.wait(timeout=30)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "review")
+    parser.add_argument("--size", default="1600x1000")
+    parser.add_argument("--wait", type=float, default=12.0,
+                        help="seconds for the viewer to draw before the picture")
+    args = parser.parse_args()
+    size = tuple(int(v) for v in args.size.split("x"))
+    args.out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as folder:
+        for tab, recording in reviews(Path(folder)).items():
+            picture = args.out / f"{TABS[tab]}.png"
+            shoot(recording, picture, size, args.wait)
+            print(f"{tab}: {picture}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
