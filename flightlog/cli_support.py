@@ -62,13 +62,23 @@ def parse_names(text: str | None) -> list[str] | None:
     return [name.strip() for name in text.split(",") if name.strip()] if text else None
 
 
-def parse_window(text: str | None) -> tuple[float, float] | None:
+def parse_pair(text: str | None, form: str, unit: str, param_hint: str | None = None
+               ) -> tuple[float, float] | None:
+    """``LOW:HIGH`` (``form`` names it, e.g. ``T0:T1``) as two numbers in ``unit``, the
+    second above the first; None where no text is given."""
     if not text:
         return None
     try:
-        start, end = (float(part) for part in text.split(":"))
+        low, high = (float(part) for part in text.split(":"))
     except ValueError as exc:
-        raise click.BadParameter(f"expected T0:T1 in seconds, got {text!r}") from exc
-    if end <= start:
-        raise click.BadParameter(f"window ends ({end}) before it starts ({start})")
-    return start, end
+        raise click.BadParameter(f"expected {form} in {unit}, got {text!r}",
+                                 param_hint=param_hint) from exc
+    if high <= low:
+        raise click.BadParameter(f"{form}: {high:g} is not above {low:g} [{unit}]",
+                                 param_hint=param_hint)
+    return low, high
+
+
+def parse_window(text: str | None) -> tuple[float, float] | None:
+    """A time window ``T0:T1`` [s]."""
+    return parse_pair(text, "T0:T1", "s")

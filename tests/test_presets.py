@@ -14,6 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from flightlog import ChannelMapError, read_flight
 from flightlog.channel_map import channel_map_from_dict
+from tools.recordings import ROS2_HEADER_DEFINITIONS
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "flight-data" / "mcap"
 TURTLEBOT = SHARED / "ros2_nav2_turtlebot_sim.mcap"
@@ -26,14 +27,6 @@ float64[9] angular_velocity_covariance
 geometry_msgs/Vector3 linear_acceleration
 float64[9] linear_acceleration_covariance
 ================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-================================================================================
 MSG: geometry_msgs/Quaternion
 float64 x
 float64 y
@@ -44,7 +37,7 @@ MSG: geometry_msgs/Vector3
 float64 x
 float64 y
 float64 z
-"""
+""" + ROS2_HEADER_DEFINITIONS
 # body axes forward-left-up against forward-right-down, earth east-north-up against north-east-down
 FLU_FROM_FRD = np.diag([1.0, -1.0, -1.0])
 ENU_FROM_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])

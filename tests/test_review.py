@@ -396,7 +396,9 @@ def test_blueprint_saved_with_the_recording(tmp_path):
                         derivatives=DERIVATIVES, segments=SEGMENTS,
                         traces={"X_u": np.zeros(1001)})
     views = blueprint_views(path)
-    origins = {name: view["space_origin"][0] for name, view in views.items()}
+    # a signals plot's title goes on with its colours: "velocities [m/s]: u blue, v orange, .."
+    origins = {name.split(": ")[0]: view["space_origin"][0] for name, view in views.items()}
+    assert "velocities [m/s]: u blue" in views  # the synthetic table has u of the three
     assert origins["controls [rad]"] == "/signals/controls"
     assert origins["velocities [m/s]"] == "/signals/states"
     assert origins["forces [N]"] == "/signals/loads"

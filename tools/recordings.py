@@ -64,18 +64,12 @@ def channel_map_text(time_source: str = "log_time") -> str:
     return "\n".join(lines)
 
 
-ROS2_MSGDEF = """std_msgs/Header header
-float64 a
-float64[] values
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-"""
+#: The definitions a ROS 2 message with a header depends on, to append to its own.
+_RULE = "=" * 80 + "\n"
+ROS2_HEADER_DEFINITIONS = (
+    f"{_RULE}MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n"
+    f"{_RULE}MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n")
+ROS2_MSGDEF = "std_msgs/Header header\nfloat64 a\nfloat64[] values\n" + ROS2_HEADER_DEFINITIONS
 
 
 def _protobuf_file() -> descriptor_pb2.FileDescriptorProto:

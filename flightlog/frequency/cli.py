@@ -10,21 +10,22 @@ from pathlib import Path
 
 import click
 
-from flightlog.cli_support import flight_input, open_flight, parse_names, print_frame, stdout
+from flightlog.cli_support import (
+    flight_input,
+    open_flight,
+    parse_names,
+    parse_pair,
+    print_frame,
+    stdout,
+)
 from flightlog.errors import FlightLogError
 
 
 def _band(text: str | None) -> tuple[float, float] | None:
-    if not text:
-        return None
-    try:
-        low, high = (float(part) for part in text.split(":"))
-    except ValueError as exc:
-        raise click.BadParameter(f"expected MIN:MAX in rad/s, got {text!r}",
-                                 param_hint="--band") from exc
-    if not 0.0 < low < high:
+    band = parse_pair(text, "MIN:MAX", "rad/s", param_hint="--band")
+    if band is not None and band[0] <= 0.0:
         raise click.BadParameter(f"need 0 < MIN < MAX, got {text!r}", param_hint="--band")
-    return low, high
+    return band
 
 
 @click.command("frequency-response")

@@ -24,8 +24,9 @@ from flightlog.review.series import FLIGHT_TIME
 #: Every plot holds the data of the whole record, not of a window trailing the time cursor.
 WHOLE_RECORD = rrb.VisibleTimeRange(FLIGHT_TIME, start=rrb.TimeRangeBoundary.infinite(),
                                     end=rrb.TimeRangeBoundary.infinite())
-#: Plots of a few named signals keep a legend, in a corner; a derivative's plot has none
-#: (its lines are named on hover), so that it covers nothing.
+#: A plot of signals names their colours in its title and has no legend; a derivative's plot
+#: has none either (its lines are named on hover; docs/review.md gives the colours); the
+#: plots of fits and of other signals keep one, in the right top corner.
 SMALL_LEGEND = rrb.PlotLegend(corner=rrb.components.Corner2D.RightTop, visible=True)
 NO_LEGEND = rrb.PlotLegend(visible=False)
 #: The derivative table's columns, in the order shown.
@@ -57,9 +58,12 @@ def _signal_views(contents: Contents, groups: tuple[str, ...]) -> list[rrb.TimeS
     for group in groups:
         controls = tuple(n for names in contents.groups["controls"].values() for n in names)
         for title, names in contents.groups[group].items():
-            present = [paths.signal(n, controls) for n in names if n in contents.signals]
-            if present:
-                views.append(_plot(contents, title, f"/signals/{group}", present))
+            shown = [n for n in names if n in contents.signals]
+            if shown:  # the colours named in the title: no legend over the lines
+                views.append(_plot(contents, f"{title}: {paths.color_key(shown, controls)}",
+                                   f"/signals/{group}",
+                                   [paths.signal(n, controls) for n in shown],
+                                   legend=NO_LEGEND))
     return views
 
 

@@ -69,6 +69,7 @@ def signal_groups(controls: Mapping[str, str]) -> dict[str, dict[str, tuple[str,
 #: so that the manoeuvre strip needs no legend of its own. Trim points are grey.
 PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
            (140, 86, 75), (227, 119, 194), (188, 189, 34))
+COLOR_NAMES = ("blue", "orange", "green", "red", "purple", "brown", "pink", "olive")
 TRIM_COLOR = (127, 127, 127)
 
 
@@ -83,6 +84,15 @@ def series_color(name: str, controls: tuple[str, ...]) -> tuple[int, int, int] |
         if name in names:
             return PALETTE[names.index(name) % len(PALETTE)]
     return None
+
+
+def color_key(names: list[str], controls: tuple[str, ...]) -> str:
+    """Which line is which, in words: ``u blue, v orange, w green``."""
+    keys = []
+    for name in names:
+        color = series_color(name, controls)
+        keys.append(f"{name} {COLOR_NAMES[PALETTE.index(color)]}" if color in PALETTE else name)
+    return ", ".join(keys)
 
 
 def indicator(lane: str) -> str:

@@ -18,19 +18,11 @@ from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import serialize_dynamic
 
 from flightlog.mcap_writer import LOGGER_TOPICS, Topic, channel_map_toml
+from tools.recordings import ROS2_HEADER_DEFINITIONS
 
 START_NS = 1_700_000_000 * 1_000_000_000
 ENCODINGS = ("json", "ros2", "protobuf")
 
-_ROS2_TAIL = """================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-"""
 
 
 def messages_per_second(topics: tuple[Topic, ...] = LOGGER_TOPICS) -> float:
@@ -83,7 +75,8 @@ def _channel(writer: Writer, encoding: str, topic: Topic, number: int
 
         return writer.register_channel(topic.name, "json", schema), encode_json
     if encoding == "ros2":
-        text = "std_msgs/Header header\n" + "".join(f"float64 {n}\n" for n in names) + _ROS2_TAIL
+        text = ("std_msgs/Header header\n" + "".join(f"float64 {n}\n" for n in names)
+                + ROS2_HEADER_DEFINITIONS)
         full = f"flightlog_bench/{type_name}"
         encoder = serialize_dynamic(full, text)[full]
         schema = writer.register_schema(full, "ros2msg", text.encode())
