@@ -74,7 +74,7 @@ def parse_pair(text: str | None, form: str, unit: str, param_hint: str | None = 
         raise click.BadParameter(f"expected {form} in {unit}, got {text!r}",
                                  param_hint=param_hint) from exc
     if high <= low:
-        raise click.BadParameter(f"{form}: {high:g} is not above {low:g} [{unit}]",
+        raise click.BadParameter(f"{form} ends ({high:g}) before it starts ({low:g}) [{unit}]",
                                  param_hint=param_hint)
     return low, high
 

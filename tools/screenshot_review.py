@@ -8,7 +8,7 @@ fits) is written once per tab, each opening on that tab (``write_review(..., act
 writes the PNG once the viewer has drawn it. Needs ``pip install -e ".[screenshots]"`` and
 ``apt install chromium``; not part of the tests.
 
-    python -m tools.screenshot_review [--out docs/review] [--size 1600x1000] [--wait 12]
+    python -m tools.screenshot_review [--out docs/review] [--size 1600x1000] [--wait 40] [--only T]
 """
 
 from __future__ import annotations
@@ -48,17 +48,17 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
-def reviews(folder: Path) -> dict[str, Path]:
-    """The demo's review, once per tab, each opening on it."""
+def reviews(folder: Path, tabs: list[str]) -> dict[str, Path]:
+    """The demo's review, once per tab of ``tabs``, each opening on it."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FlightLogWarning)
         table = read_flight(FLIGHT.with_suffix(".mcap"), FLIGHT.with_suffix(".map.toml"))
     segments = segment(table)
     estimate = estimate_flight(table, segments=segments[segments["kind"] == "3211"],
                                method="both", with_fits=True)
-    return {tab: write_review(table, folder / f"{name}.rrd", segments=segments,
+    return {tab: write_review(table, folder / f"{TABS[tab]}.rrd", segments=segments,
                               active=tab, **from_estimate(estimate))
-            for tab, name in TABS.items()}
+            for tab in tabs}
 
 
 def shoot(recording: Path, picture: Path, size: tuple[int, int], wait: float) -> None:
@@ -91,13 +91,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "review")
     parser.add_argument("--size", default="1600x1000")
-    parser.add_argument("--wait", type=float, default=12.0,
-                        help="seconds for the viewer to draw before the picture")
+    parser.add_argument("--wait", type=float, default=40.0,
+                        help="seconds for the viewer to load the recording and draw it")
+    parser.add_argument("--only", action="append", choices=list(TABS),
+                        help="only this tab (may be repeated)")
     args = parser.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as folder:
-        for tab, recording in reviews(Path(folder)).items():
+        for tab, recording in reviews(Path(folder), args.only or list(TABS)).items():
             picture = args.out / f"{TABS[tab]}.png"
             shoot(recording, picture, size, args.wait)
             print(f"{tab}: {picture}", flush=True)

@@ -24,11 +24,13 @@ from flightlog.review.series import FLIGHT_TIME
 #: Every plot holds the data of the whole record, not of a window trailing the time cursor.
 WHOLE_RECORD = rrb.VisibleTimeRange(FLIGHT_TIME, start=rrb.TimeRangeBoundary.infinite(),
                                     end=rrb.TimeRangeBoundary.infinite())
-#: A plot of signals names their colours in its title and has no legend; a derivative's plot
-#: has none either (its lines are named on hover; docs/review.md gives the colours); the
-#: plots of fits and of other signals keep one, in the right top corner.
+#: A plot of signals or fits names its colours in its title and has no legend; a derivative's
+#: plot has none either (its lines are named on hover; docs/review.md gives the colours); the
+#: plots of other signals, whose colours are the viewer's, keep one in the right top corner.
 SMALL_LEGEND = rrb.PlotLegend(corner=rrb.components.Corner2D.RightTop, visible=True)
 NO_LEGEND = rrb.PlotLegend(visible=False)
+#: The colours of a fit's lines (flightlog.review.derivatives.MEASURED_COLOR, ESTIMATE_COLORS).
+FIT_KEY = "measured grey, rbfn orange, ols green"
 #: The derivative table's columns, in the order shown.
 TABLE_COLUMNS = ("derivative", "method", "value", "std", "ci_low", "ci_high", "unit",
                  "identifiable", "note", "at_trim", "segment")
@@ -124,8 +126,9 @@ def blueprint(contents: Contents, active: str | None = None) -> rrb.Blueprint:
                 timeline=paths.TABLE_ROW,
                 select=[f"{paths.DERIVATIVE_TABLE}:{column}" for column in TABLE_COLUMNS])))
     if contents.fits:
-        tabs.append(rrb.Grid(*[_plot(contents, f"{output} fit [{contents.units.get(output, '')}]",
-                                     f"/fit/{paths.part(output)}")
+        tabs.append(rrb.Grid(*[_plot(contents, f"{output} [{contents.units.get(output, '')}]: "
+                                     f"{FIT_KEY}", f"/fit/{paths.part(output)}",
+                                     legend=NO_LEGEND)
                                for output in contents.fits], name="fits"))
     units = sorted(set(contents.other_units.values()))
     tabs += _tab("other signals", [
