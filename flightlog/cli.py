@@ -320,32 +320,63 @@ def _chosen_segments(path: Path, table, kind: str | None, axis: str | None):
               default="sweep", show_default=True, help="Manoeuvres to predict.")
 @click.option("--axis", metavar="CONTROL",
               help="Only manoeuvres on this control (a flight-table column, e.g. theta1s).")
-@click.option("--method", type=click.Choice(["rbfn", "ols"]), default="rbfn",
-              show_default=True, help="Which method's derivatives to use.")
+@click.option("--method", type=click.Choice([m for m in METHODS if m not in ("both", "all")]),
+              default="rbfn", show_default=True, help="Which method's derivatives to use.")
+@click.option("--simulate", is_flag=True,
+              help="Fly the identified model on the measured controls alone (initial "
+                   "state and biases fitted per segment) and compare its states and outputs, "
+                   "instead of predicting each load from the measured states.")
+@click.option("--kinematics", type=click.Choice(["full", "linear"]), default="full",
+              show_default=True,
+              help="With --simulate: the rigid-body equations in full (the identified "
+                   "aerodynamics in the 6-DOF equations of motion) or linearised about trim.")
+@click.option("--modes", "modes_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="With --simulate: CSV of the model's modes (eigenvalue [1/s], natural "
+                   "frequency [rad/s], damping, period, time to half or double [s]).")
 @click.option("--plot", type=click.Path(dir_okay=False, path_type=Path),
-              help="PNG of measured against predicted loads.")
+              help="PNG of measured against predicted loads (with --simulate: states and "
+                   "outputs).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               help="CSV of the Theil coefficient and R^2 per output.")
 def verify_command(flight: Path, mapping: Path | None, aircraft: str | None,
                    derivatives_path: Path, segments_path: Path, kind: str, axis: str | None,
-                   method: str, plot: Path | None, output: Path | None) -> None:
-    """Predict the loads of FLIGHT's manoeuvres from derivatives; report Theil and R^2."""
+                   method: str, simulate: bool, kinematics: str, modes_path: Path | None,
+                   plot: Path | None, output: Path | None) -> None:
+    """Predict the loads of FLIGHT's manoeuvres from derivatives, or fly the identified model
+    on them (--simulate); report Theil and R^2."""
     from flightlog.estimation import load_derivatives
     from flightlog.schema import unit_of
     from flightlog.verification import plot_verification, verify
 
+    if modes_path and not simulate:
+        raise click.UsageError("--modes needs --simulate (the modes are the model's)")
     table = open_flight(flight, mapping, aircraft)
     derivatives = load_derivatives(derivatives_path)
     chosen = _chosen_segments(segments_path, table, kind, axis)
-    metrics, predictions = verify(table, derivatives, chosen, method)
+    if simulate:
+        from flightlog.model_verification import modes, simulate_segments
+
+        metrics, predictions, model = simulate_segments(table, derivatives, chosen, method,
+                                                        kinematics)
+        found = modes(model)
+        what = f"the {method} model flown ({kinematics} kinematics) on"
+    else:
+        metrics, predictions = verify(table, derivatives, chosen, method)
+        what = "prediction of"
     if output:
         write_csv(metrics, output)
+    if modes_path:
+        write_csv(found, modes_path)
     if plot:
         plot_verification(predictions, metrics, plot,
                           {o: unit_of(table, o) for o in metrics["output"]})
-    print_frame(metrics, f"prediction of {len(chosen)} {kind} segments of {flight.name} "
+    print_frame(metrics, f"{what} {len(chosen)} {kind} segments of {flight.name} "
                          f"({method} derivatives)")
-    for path in (output, plot):
+    if simulate:
+        print_frame(found, f"modes of the {method} model about the trim before the first "
+                           "segment (real [1/s], imag and frequency [rad/s], period and times "
+                           "[s])")
+    for path in (output, modes_path, plot):
         if path:
             stdout.print(f"wrote {path}")
 

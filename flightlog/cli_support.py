@@ -47,14 +47,17 @@ def open_flight(flight: Path, mapping: Path | None, aircraft: str | None):
 
 
 def print_frame(frame, title: str, columns: list[str] | None = None) -> None:
-    """Print a DataFrame as a table, numbers to four significant digits."""
-    table = Table(title=title, title_justify="left")
+    """Print a DataFrame as a table, numbers to four significant digits; brackets (units)
+    printed as they are, not read as markup."""
+    from rich.markup import escape
+
+    table = Table(title=escape(title), title_justify="left")
     columns = columns or list(frame.columns)
     for name in columns:
         table.add_column(name, justify="left" if frame[name].dtype == object else "right")
     for row in frame[columns].itertuples(index=False):
-        table.add_row(*[("" if v != v else f"{v:.4g}") if isinstance(v, float) else str(v)
-                        for v in row])
+        table.add_row(*[("" if v != v else f"{v:.4g}") if isinstance(v, float)
+                        else escape(str(v)) for v in row])
     stdout.print(table)
 
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -82,7 +83,7 @@ class PerturbationModel:
         """
         if not any(name.startswith(REMAINDER) for name in self.model.inputs):
             return {}
-        inert, keep, kinematics = _rigid_body(self.trim, self.aircraft)
+        inert, keep, kinematics = self._rigid_body
         state = np.zeros((len(columns["u"]), len(STATE_NAMES)))
         for name in RIGID_BODY:
             state[:, STATE_NAMES.index(name)] = columns[name]
@@ -92,6 +93,11 @@ class PerturbationModel:
         remainder = inert.state_derivative(state, np.zeros((len(state), 4)))[:, keep] - \
             perturbation @ kinematics.T
         return {f"{REMAINDER}{name}": remainder[:, k] for k, name in enumerate(RIGID_BODY)}
+
+    @cached_property
+    def _rigid_body(self):
+        """The rigid-body equations about the trim (:func:`_rigid_body`), built once."""
+        return _rigid_body(self.trim, self.aircraft)
 
 
 def perturbation_model(inputs: Sequence[str], outputs: Sequence[str],
