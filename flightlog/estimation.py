@@ -28,6 +28,7 @@ from flightlog.schema import (
     CONTROLS,
     FORCES,
     META_AIRCRAFT,
+    META_REPORT,
     MOMENTS,
     STATES,
     table_metadata,
@@ -39,7 +40,7 @@ from flightlog.units import derivative_unit
 #: (:func:`default_inputs`).
 DEFAULT_INPUTS = STATES + CONTROLS
 DEFAULT_OUTPUTS = FORCES + MOMENTS
-METHODS = ("rbfn", "ols", "oem", "fdee", "both", "all")
+METHODS = ("rbfn", "ols", "oem", "fem", "fdee", "both", "all")
 NOISE_LAG = 0.1  # [s] over which flight motion stays correlated and sensor noise does not
 #: Default low-pass cutoff of inputs and outputs before a fit (``estimator.prefilter``). [Hz]
 #: Rigid-body responses to 3211s, doublets and sweeps lie below it; white sensor noise at
@@ -154,11 +155,14 @@ def estimate_flight(
     inputs, outputs : sequence of str, optional
         Columns; default the states and the aircraft's controls (:func:`default_inputs`;
         ``u v w p q r theta0 theta1s theta1c theta0tr`` for the BO 105) and ``X Y Z L M N``.
-    method : {"rbfn", "ols", "oem", "both", "all"}
+    method : {"rbfn", "ols", "oem", "fem", "fdee", "both", "all"}
         RBFN delta method, equation-error least squares, output-error maximum likelihood
         (:mod:`flightlog.perturbation_model`; started from least squares, fitted to the data
-        as recorded: its likelihood is that of the measurement noise), rbfn and ols side by
-        side (``both``), or all three (``all``).
+        as recorded: its likelihood is that of the measurement noise), filter-error maximum
+        likelihood (the same model with process noise on the force and moment equations or
+        the angular accelerations and a Kalman filter in the loop, for flights in
+        turbulence: :mod:`estimator.filter_error`), frequency-domain equation error, rbfn
+        and ols side by side (``both``), or rbfn, ols and oem (``all``).
     window : (float, float), optional
         Time window. [s]
     segments : pandas.DataFrame, optional
@@ -230,12 +234,12 @@ def estimate_flight(
             predicted = network.predict(X)
             for k, name in enumerate(outputs):
                 fits[name]["rbfn"] = predicted.reshape(len(X), -1)[:, k]
-    if method in ("ols", "oem", "both", "all"):
+    if method in ("ols", "oem", "fem", "both", "all"):
         ols = estimator.equation_error(X, Y, input_names=inputs, output_names=outputs,
                                        output_scale=1.0 / scale)
-        if method != "oem":
+        if method not in ("oem", "fem"):
             results.append(ols)
-        if with_fits and method != "oem":
+        if with_fits and method not in ("oem", "fem"):
             # the table's coefficients, dimensional again; an OLS fit with a bias passes
             # through the means, which gives the bias back
             coef = ols.value.reshape(len(outputs), len(inputs)) * scale[:, None]
@@ -244,13 +248,15 @@ def estimate_flight(
                 fits[name]["ols"] = X @ coef[k] + bias[k]
     if method == "fdee":
         results.append(_frequency_domain(time, raw, mask, inputs, outputs, scale))
-    if method in ("oem", "all"):
+    if method in ("oem", "fem", "all"):
+        likelihood = "fem" if method == "fem" else "oem"
         oem, oem_fits = _output_error(table, frame, time, mask, inputs, outputs, segments,
-                                      dict(zip(ols.derivative, ols.value, strict=True)))
+                                      dict(zip(ols.derivative, ols.value, strict=True)),
+                                      likelihood)
         results.append(oem)
         if with_fits:
             for name, fitted in oem_fits.items():
-                fits[name]["oem"] = fitted
+                fits[name][likelihood] = fitted
     rows = pd.concat([r.to_frame() for r in results], ignore_index=True)
     lag = max(1, int(round(NOISE_LAG / float(np.median(np.diff(time[mask]))))))
     # on the data as recorded: a low-pass would make noise look like motion
@@ -284,9 +290,11 @@ def _frequency_domain(time: np.ndarray, raw: np.ndarray, mask: np.ndarray, input
 
 def _output_error(table, frame: pd.DataFrame, time: np.ndarray, mask: np.ndarray,
                   inputs: list[str], outputs: list[str], segments: pd.DataFrame | None,
-                  start: dict[str, float]) -> tuple[estimator.DerivativeTable, dict]:
-    """Output-error derivatives of ``outputs`` by ``inputs`` from the least-squares
-    ``start``, and each output's model response at the samples of ``mask`` that it fits."""
+                  start: dict[str, float], method: str = "oem"
+                  ) -> tuple[estimator.DerivativeTable, dict]:
+    """Output-error (``method="oem"``) or filter-error (``"fem"``) derivatives of
+    ``outputs`` by ``inputs`` from the least-squares ``start``, and each output's model
+    response (the filter's prediction) at the samples of ``mask`` that it fits."""
     from flightlog.perturbation_model import (
         REMAINDER,
         fit_output_error,
@@ -310,7 +318,10 @@ def _output_error(table, frame: pd.DataFrame, time: np.ndarray, mask: np.ndarray
     built = perturbation_model(inputs, outputs, start, trim, aircraft)
     pseudo = built.pseudo_inputs(columns)
     trim |= dict.fromkeys(pseudo, 0.0)
-    result = fit_output_error(time, columns | pseudo, chosen, built, trim)
+    if method == "fem":
+        result = _fit_filter_error(time, columns | pseudo, chosen, built, trim, table)
+    else:
+        result = fit_output_error(time, columns | pseudo, chosen, built, trim)
     fitted = np.concatenate(result.fits)
     model_outputs = list(built.model.outputs)
     inside = np.zeros(time.size, dtype=bool)
@@ -321,7 +332,61 @@ def _output_error(table, frame: pd.DataFrame, time: np.ndarray, mask: np.ndarray
         full = np.full(time.size, np.nan)
         full[inside] = fitted[:, model_outputs.index(name)] + trim[name]
         fits[name] = full[mask]
-    return result.derivative_table(built.derivatives), fits
+    return result.derivative_table(built.derivatives, method=method), fits
+
+
+def _fit_filter_error(time: np.ndarray, columns: dict[str, np.ndarray], mask: np.ndarray,
+                      built, trim: dict[str, float], table=None):
+    """Filter-error fit of a perturbation model (arguments as
+    :func:`flightlog.perturbation_model.fit_output_error`'s, and the flight table).
+
+    The 6-DOF model gains a gust state on each of u v w (the aerodynamics see the velocity
+    through the air, the sensors the inertial one; :func:`estimator.filter_error.
+    turbulence_model`), the process noise driving them; the acceleration model has process
+    noise on its rates. The samples are thinned to the slowest sensor of the model's columns
+    (the ingest report's source rates): the flight table interpolates slower sensors, and a
+    filter in the loop would predict their interpolated, no longer white, noise. The fits are
+    interpolated back to every sample.
+    """
+    from dataclasses import replace
+
+    from estimator.filter_error import GUST_POLE, filter_error, turbulence_model
+    from estimator.output_error import ConvergenceError
+    from flightlog.perturbation_model import REMAINDER, record_data
+
+    model = built.model
+    data, dt = record_data(time, columns, mask, built, trim)
+    step = _white_noise_step(table, [*model.inputs, *model.outputs], dt)
+    thinned = [(u[::step], z[::step]) for u, z in data]
+    between = ["linear" if name.startswith(REMAINDER) else "held" for name in model.inputs]
+    airspeed = [s for s in ("u", "v", "w") if s in model.states]
+    start = built.start
+    if airspeed:
+        model = turbulence_model(model, airspeed)
+        start = np.r_[start, np.full(len(airspeed), GUST_POLE)]
+    noisy = [f"gust:{s}" for s in airspeed] or list(model.states)
+    try:
+        result = filter_error(model, thinned, start, dt * step, between=between,
+                              process_noise=noisy)
+    except ConvergenceError as exc:
+        raise EstimationError(f"filter error from the least-squares start: {exc}") from exc
+    fits = []
+    for (u, _), fitted in zip(data, result.fits, strict=True):
+        index = np.arange(len(u))
+        fits.append(np.column_stack([np.interp(index, index[::step], column)
+                                     for column in fitted.T]))
+    return replace(result, fits=fits)
+
+
+def _white_noise_step(table, names: list[str], dt: float) -> int:
+    """Every how many samples the slowest of the named columns' sensors gave one (1 where
+    the table has no ingest report)."""
+    report = table_metadata(table).get(META_REPORT, {}) if isinstance(table, pa.Table) \
+        else {}
+    rates = [row.get("source_rate_hz") for row in report.get("signals", [])
+             if row.get("name") in names]
+    rates = [r for r in rates if r]
+    return max(1, int(np.floor(1.0 / (dt * min(rates)) + 1e-6))) if rates else 1
 
 
 def _aircraft(table, frame: pd.DataFrame):
