@@ -31,7 +31,7 @@ from flightlog.errors import FlightLogError, FlightLogWarning
 
 # numpy, pyarrow, pint, scikit-learn, scipy and matplotlib are imported by the commands that
 # use them, so that `flightlog --help` starts fast and each command loads only what it needs
-METHODS = ("rbfn", "ols", "oem", "fdee", "both", "all")
+METHODS = ("rbfn", "ols", "oem", "fem", "fdee", "both", "all")
 #: Commands defined in the packages they belong to, as "module:function", imported when used.
 PACKAGE_COMMANDS = {
     "batch": "flightlog.campaign.cli_batch:batch_command",
@@ -219,6 +219,8 @@ def _cutoff(text: str | None) -> float | None:
               help="RBFN delta method, equation-error least squares, output-error maximum "
                    "likelihood (from the least-squares start, on the data as recorded; std "
                    "from the Cramér-Rao bound corrected for coloured residuals), "
+                   "filter-error maximum likelihood (fem: the same model with a Kalman filter "
+                   "in the loop and a gust state on u, v and w, for flights in turbulence), "
                    "frequency-domain equation error (fdee: 0.1-2 Hz, each span transformed "
                    "alone, trim and biases out by construction), rbfn and ols side by side "
                    "(both), or rbfn, ols and oem (all).")
