@@ -76,15 +76,15 @@ def test_at_large_amplitude_the_delta_method_is_nearer_the_trim_than_least_squar
     assert figures["rbfn_at_trim_moving"] <= 0.17, figures
 
 
-@pytest.mark.xfail(strict=True, reason="measured 11.2 % and 0.79 x least squares at 4 deg "
-                   "(3.9 % and 0.45 x at 3 deg): see docs/experiments/nonlinear.md")
+@pytest.mark.xfail(strict=True, reason="measured 8.0 % and 0.56 x least squares at 4 deg "
+                   "(5.8 % and 0.66 x at 3 deg): see docs/experiments/nonlinear.md")
 def test_at_large_amplitude_at_trim_within_three_percent_and_half_least_squares(flights):
     figures = flights[4.0].figures
     assert figures["rbfn_at_trim_moving"] <= 0.03
     assert figures["rbfn_at_trim_moving"] <= 0.5 * figures["ols_moving"]
 
 
-@pytest.mark.xfail(strict=True, reason="measured median R^2 0.09 at 1 deg and -0.10 at 4 deg: "
+@pytest.mark.xfail(strict=True, reason="measured median R^2 0.09 at 1 deg and 0.03 at 4 deg: "
                    "four single-axis inputs show the network few of the combinations of "
                    "states and controls the local derivatives move with")
 @pytest.mark.parametrize("amplitude", [1.0, 4.0])
