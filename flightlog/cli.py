@@ -39,6 +39,7 @@ PACKAGE_COMMANDS = {
     "watch": "flightlog.live.cli:watch_command",
     "frequency-response": "flightlog.frequency.cli:frequency_response_command",
     "handling-qualities": "flightlog.frequency.cli:handling_qualities_command",
+    "check": "flightlog.check.cli:check_command",
 }
 
 
@@ -96,8 +97,11 @@ def cli(ctx: click.Context, verbose: bool) -> None:
 @click.option("--strict", is_flag=True,
               help="Fail on a truncated or damaged recording instead of keeping what is readable.")
 @click.option("--quiet", is_flag=True, help="Do not print the ingest report.")
+@click.option("--check", is_flag=True,
+              help="Also check that the accelerometers, gyros, velocities and attitude agree "
+                   "(flightlog check), its summary in the report; exit 1 if a sensor does not.")
 def ingest(recording: Path, output: Path, mapping: Path | None, aircraft: str | None,
-           rate: float | None, strict: bool, quiet: bool) -> None:
+           rate: float | None, strict: bool, quiet: bool, check: bool) -> None:
     """Turn RECORDING into a flight table and print the ingest report.
 
     RECORDING: .mcap, PX4 .ulg, ArduPilot .bin or .log, MATLAB .mat, or a text table (.csv
@@ -118,10 +122,16 @@ def ingest(recording: Path, output: Path, mapping: Path | None, aircraft: str | 
                                     progress=progress)
         else:
             table = read_flight(recording, mapping, aircraft, rate, strict=strict)
+    if check:
+        from flightlog.check.run import checked
+
+        table = checked(table)
     write_flight(table, output)
     if not quiet:
         ingest_report(table).render(stdout)
         stdout.print(f"wrote {output} ({table.num_rows} rows, {table.num_columns} columns)")
+    if check and ingest_report(table).check["ok"] is False:
+        raise click.exceptions.Exit(1)
 
 
 @cli.command("segment")

@@ -30,6 +30,7 @@ class IngestReport:
     losses: list[dict[str, Any]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     aircraft: str | None = None
+    check: dict[str, Any] = field(default_factory=dict)  # flightlog.check.run.check_summary
 
     def to_dict(self) -> dict[str, Any]:
         """The report as plain data (stored in the flight table's metadata)."""
@@ -86,3 +87,20 @@ class IngestReport:
             console.print(f"[red]lost:[/] {escape(line)}", highlight=False)
         for line in self.warnings:  # column names hold brackets: "p [deg/s]" is not markup
             console.print(f"[yellow]warning:[/] {escape(line)}")
+        if self.check:
+            self._render_check(console)
+
+    def _render_check(self, console: Console) -> None:
+        """The flight-path reconstruction of ``ingest --check``: the sensors that disagree."""
+        if self.check["ok"] is None:
+            console.print(f"check: not run: {escape(self.check['message'])}")
+            return
+        if self.check["ok"]:
+            console.print(f"check: the {len(self.check['sensors'])} sensors agree "
+                          "(flight-path reconstruction)")
+            return
+        console.print(f"[red]check:[/] {', '.join(self.check['disagree'])} disagree with the "
+                      "other sensors (flight-path reconstruction):", highlight=False)
+        for row in self.check["sensors"]:
+            if not row["ok"]:
+                console.print(f"  {row['sensor']}: {escape(row['note'])}", highlight=False)
