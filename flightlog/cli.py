@@ -342,6 +342,11 @@ def _chosen_segments(path: Path, table, kind: str | None, axis: str | None):
               show_default=True,
               help="With --simulate: the rigid-body equations in full (the identified "
                    "aerodynamics in the 6-DOF equations of motion) or linearised about trim.")
+@click.option("--frequency", "response_path",
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Response CSV (flightlog frequency-response): compare the model's transfer "
+                   "functions with it by Tischler's cost J (J <= 50 close, <= 100 acceptable), "
+                   "the model linearised about the trim before the first chosen segment.")
 @click.option("--modes", "modes_path", type=click.Path(dir_okay=False, path_type=Path),
               help="With --simulate: CSV of the model's modes (eigenvalue [1/s], natural "
                    "frequency [rad/s], damping, period, time to half or double [s]).")
@@ -352,19 +357,24 @@ def _chosen_segments(path: Path, table, kind: str | None, axis: str | None):
               help="CSV of the Theil coefficient and R^2 per output.")
 def verify_command(flight: Path, mapping: Path | None, aircraft: str | None,
                    derivatives_path: Path, segments_path: Path, kind: str, axis: str | None,
-                   method: str, simulate: bool, kinematics: str, modes_path: Path | None,
-                   plot: Path | None, output: Path | None) -> None:
-    """Predict the loads of FLIGHT's manoeuvres from derivatives, or fly the identified model
-    on them (--simulate); report Theil and R^2."""
+                   method: str, simulate: bool, kinematics: str, response_path: Path | None,
+                   modes_path: Path | None, plot: Path | None, output: Path | None) -> None:
+    """Predict the loads of FLIGHT's manoeuvres from derivatives, fly the identified model
+    on them (--simulate), or compare its frequency responses (--frequency)."""
     from flightlog.estimation import load_derivatives
     from flightlog.schema import unit_of
     from flightlog.verification import plot_verification, verify
 
     if modes_path and not simulate:
         raise click.UsageError("--modes needs --simulate (the modes are the model's)")
+    if simulate and response_path:
+        raise click.UsageError("give --simulate or --frequency, not both")
     table = open_flight(flight, mapping, aircraft)
     derivatives = load_derivatives(derivatives_path)
     chosen = _chosen_segments(segments_path, table, kind, axis)
+    if response_path:
+        _verify_frequency(table, derivatives, chosen, method, response_path, plot, output)
+        return
     if simulate:
         from flightlog.model_verification import modes, simulate_segments
 
@@ -389,6 +399,35 @@ def verify_command(flight: Path, mapping: Path | None, aircraft: str | None,
                            "segment (real [1/s], imag and frequency [rad/s], period and times "
                            "[s])")
     for path in (output, modes_path, plot):
+        if path:
+            stdout.print(f"wrote {path}")
+
+
+def _verify_frequency(table, derivatives, chosen, method: str, response_path: Path,
+                      plot: Path | None, output: Path | None) -> None:
+    """``verify --frequency``: Tischler's J of the model against a response table."""
+    from flightlog.frequency.plot import bode_plot
+    from flightlog.frequency.response import read_response
+    from flightlog.model_verification import (
+        frequency_verification,
+        transfer_function,
+        trimmed_model,
+    )
+
+    responses = read_response(response_path)
+    identified = trimmed_model(table, derivatives, chosen, method)
+    costs = frequency_verification(identified, responses)
+    if output:
+        write_csv(costs, output)
+    if plot:
+        pairs = costs[costs["input"] != "all"]
+        bode_plot(responses, plot, {f"{i}->{o}": transfer_function(identified, i, o)
+                                    for i, o in zip(pairs["input"], pairs["output"],
+                                                    strict=True)},
+                  title=f"{response_path.name}; dashed: the {method} model")
+    print_frame(costs, f"{method} model against {response_path.name}: Tischler's J (<= 50 "
+                       "close, <= 100 acceptable), band [rad/s]")
+    for path in (output, plot):
         if path:
             stdout.print(f"wrote {path}")
 

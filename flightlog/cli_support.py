@@ -14,7 +14,7 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from flightlog.errors import FlightLogWarning
+from flightlog.errors import FlightLogError, FlightLogWarning
 
 #: Manoeuvre kinds the commands choose by (flightlog.segmentation finds these and trim points).
 MANOEUVRES = ("3211", "doublet", "multistep", "sweep", "step")
@@ -36,14 +36,38 @@ def flight_input(command):
 
 
 def open_flight(flight: Path, mapping: Path | None, aircraft: str | None):
-    """A flight table from a .parquet/.arrow file, or from a recording ingested on the fly."""
+    """A flight table from a .parquet/.arrow file, or from a recording ingested on the fly.
+
+    ``aircraft`` on a flight table that names none gives it that aircraft (its loads are as
+    stored); on one that names another it is an error, since the table's forces and moments
+    were computed with its own."""
     from flightlog.ingest import OUTPUT_FORMATS, load_flight, read_flight
 
     if flight.suffix.lower() in OUTPUT_FORMATS:
-        return load_flight(flight)
+        table = load_flight(flight)
+        return _with_aircraft(table, aircraft, flight) if aircraft else table
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FlightLogWarning)
         return read_flight(flight, mapping, aircraft)
+
+
+def _with_aircraft(table, source: str, flight: Path):
+    import json
+
+    from flightlog.aircraft import aircraft_of, load_aircraft
+    from flightlog.schema import META_AIRCRAFT
+
+    given = load_aircraft(source)
+    own = aircraft_of(table)
+    if own is None:
+        metadata = {**(table.schema.metadata or {}),
+                    META_AIRCRAFT.encode(): json.dumps(given.to_dict()).encode()}
+        return table.replace_schema_metadata(metadata)
+    if own.to_dict() != given.to_dict():
+        raise FlightLogError(f"{flight}: the flight table names its aircraft ({own.name}), "
+                             f"whose mass and inertia made its loads; --aircraft {source} "
+                             "applies to recordings and tables without one")
+    return table
 
 
 def print_frame(frame, title: str, columns: list[str] | None = None) -> None:

@@ -112,6 +112,56 @@ def identified_model(derivatives: pd.DataFrame, trim: dict[str, float],
     return IdentifiedModel(model, dict(trim), built)
 
 
+def trimmed_model(table: pa.Table | pd.DataFrame, derivatives: pd.DataFrame,
+                  segments: pd.DataFrame, method: str = "rbfn") -> IdentifiedModel:
+    """The linear model of ``method``'s derivatives about the trim of the ``TRIM_WINDOW``
+    (1 s) before the first of ``segments`` (the mean of each column there).
+
+    Raises
+    ------
+    VerificationError
+        No derivatives of ``method``, no segment, or no model to build (see
+        :func:`identified_model`).
+    SignalNotFoundError
+        A column the model needs is not in the table.
+    """
+    frame, chosen, columns = _model_columns(table, derivatives, segments, method)
+    time = frame["time"].to_numpy(dtype=float)
+    return identified_model(chosen, _trim(frame, time, columns, segments.iloc[0]),
+                            aircraft_of(table))
+
+
+def _model_columns(table, derivatives: pd.DataFrame, segments: pd.DataFrame, method: str):
+    """The table as a DataFrame, the derivatives of ``method`` and the columns the model
+    needs, checked."""
+    from flightlog.perturbation_model import RIGID_BODY
+
+    frame = table.to_pandas() if isinstance(table, pa.Table) else table
+    chosen = derivatives[derivatives["method"] == method]
+    if chosen.empty:
+        raise VerificationError(f"no derivatives of method {method!r} "
+                                f"(have: {', '.join(sorted(set(derivatives['method'])))})")
+    if segments.empty:
+        raise VerificationError("no segment to verify on")
+    loads = set(chosen["output"]) & set(_NORMALIZED_BY)
+    columns = list(dict.fromkeys([*(RIGID_BODY if loads else ()), *chosen["input"],
+                                  *chosen["output"]]))
+    missing = [c for c in columns if c not in frame]
+    if missing:
+        raise SignalNotFoundError(f"flight table has no column {', '.join(missing)} "
+                                  "that the model needs")
+    return frame, chosen, columns
+
+
+def _trim(frame: pd.DataFrame, time: np.ndarray, columns: list[str], segment) -> dict:
+    """The mean of ``columns`` over the ``TRIM_WINDOW`` before ``segment`` (its first 0.2 s
+    where the record starts with it). [SI]"""
+    before = (time >= segment.t_start - TRIM_WINDOW) & (time < segment.t_start)
+    if before.sum() < 3:
+        before = (time >= segment.t_start) & (time < segment.t_start + 0.2)
+    return frame.loc[before, columns].mean().to_dict()
+
+
 def simulate_segments(table: pa.Table | pd.DataFrame, derivatives: pd.DataFrame,
                       segments: pd.DataFrame, method: str = "rbfn", kinematics: str = "full"
                       ) -> tuple[pd.DataFrame, list[pd.DataFrame], IdentifiedModel]:
@@ -140,38 +190,19 @@ def simulate_segments(table: pa.Table | pd.DataFrame, derivatives: pd.DataFrame,
     model : IdentifiedModel
         The model about the trim before the first segment (for :func:`modes`).
     """
-    from flightlog.perturbation_model import RIGID_BODY
-
     if kinematics not in ("full", "linear"):
         raise VerificationError(f"kinematics must be 'full' or 'linear', not {kinematics!r}")
-    frame = table.to_pandas() if isinstance(table, pa.Table) else table
-    chosen = derivatives[derivatives["method"] == method]
-    if chosen.empty:
-        raise VerificationError(f"no derivatives of method {method!r} "
-                                f"(have: {', '.join(sorted(set(derivatives['method'])))})")
-    if segments.empty:
-        raise VerificationError("no segment to verify on")
+    frame, chosen, columns = _model_columns(table, derivatives, segments, method)
     aircraft = aircraft_of(table)
-    loads = set(chosen["output"]) & set(_NORMALIZED_BY)
-    columns = list(dict.fromkeys([*(RIGID_BODY if loads else ()), *chosen["input"],
-                                  *chosen["output"]]))
-    missing = [c for c in columns if c not in frame]
-    if missing:
-        raise SignalNotFoundError(f"flight table has no column {', '.join(missing)} "
-                                  "that the model simulation needs")
     time = frame["time"].to_numpy(dtype=float)
     runs, first = [], None
     for segment in segments.itertuples():
         inside = (time >= segment.t_start) & (time <= segment.analysis_end)
-        before = (time >= segment.t_start - TRIM_WINDOW) & (time < segment.t_start)
-        if before.sum() < 3:
-            before = inside & (time < segment.t_start + 0.2)
         rows = frame.loc[inside, ["time", *columns]]
         if len(rows) < 10 or rows.isna().any().any():
             raise VerificationError(f"segment at {segment.t_start:.2f} s: fewer than 10 "
                                     "samples or a missing value in the columns the model needs")
-        identified = identified_model(chosen, frame.loc[before, columns].mean().to_dict(),
-                                      aircraft)
+        identified = identified_model(chosen, _trim(frame, time, columns, segment), aircraft)
         first = first or identified
         measured = {c: rows[c].to_numpy(dtype=float) for c in columns}
         flown, z = _fly(identified, measured, float(np.median(np.diff(rows["time"]))),
@@ -295,3 +326,88 @@ def _mode_name(dominant: list[str], oscillatory: bool) -> str:
     first = dominant[0] if dominant else ""
     return {"p": "roll subsidence", "q": "pitch subsidence", "w": "heave subsidence",
             "phi": "spiral", "r": "yaw subsidence", "u": "speed subsidence"}.get(first, "")
+
+
+def transfer_function(identified: IdentifiedModel, input: str, output: str):
+    """``omega [rad/s] -> complex`` response of ``output`` to ``input`` of the linear model,
+    ``C (j omega I - A)^-1 B + D`` (the kinematics linearised about the trim). [SI ratio]
+
+    Raises
+    ------
+    VerificationError
+        An input or output the model does not have.
+    """
+    model = identified.model
+    if input not in model.inputs or output not in model.outputs:
+        raise VerificationError(
+            f"the model has no response of {output} to {input} (inputs: "
+            f"{', '.join(i for i in model.inputs if ':' not in i)}; outputs: "
+            f"{', '.join(model.outputs)})")
+    m = model.matrices(np.zeros(len(model.parameters)))
+    column, row = model.inputs.index(input), model.outputs.index(output)
+    a, b = m["A"], m["B"][:, column]
+    c, d = m["C"][row], m["D"][row, column]
+
+    def response(omega: np.ndarray) -> np.ndarray:
+        omega = np.atleast_1d(np.asarray(omega, dtype=float))
+        shifted = 1j * omega[:, None, None] * np.eye(len(a)) - a
+        solved = np.linalg.solve(shifted, np.broadcast_to(b, (omega.size, len(a)))[..., None])
+        return solved[:, :, 0] @ c + d
+
+    return response
+
+
+def frequency_verification(identified: IdentifiedModel, responses: pd.DataFrame
+                           ) -> pd.DataFrame:
+    """Tischler's cost J of the model against each measured response, and their mean.
+
+    Parameters
+    ----------
+    identified : IdentifiedModel
+    responses : pandas.DataFrame
+        Response table (``flightlog frequency-response``; its ``coherence``, partial where
+        conditioned, weights and bounds the cost).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``input``, ``output``, ``J`` [-], ``band_low``, ``band_high`` [rad/s] (the coherent
+        range the cost is taken over), ``fit`` (``close`` for J <= 50, ``acceptable`` for
+        J <= 100, else ``poor`` [2, sec. 10.6]; for a response with no coherent range, J
+        NaN and ``not compared: ...``); a last row ``input="all"``, ``output="mean"`` with
+        the mean J of those compared.
+
+    Raises
+    ------
+    VerificationError
+        No response with a coherent range, or a pair the model does not have.
+    """
+    from flightlog.frequency.cost import CostError, coherent_range, tischler_cost
+    from flightlog.frequency.response import complex_response
+
+    rows = []
+    for (source, output), pair in responses.groupby(["input", "output"], sort=False):
+        frequency = pair["frequency_rad_s"].to_numpy()
+        coherence = pair["coherence"].to_numpy()
+        model = transfer_function(identified, source, output)
+        try:
+            band = coherent_range(frequency, coherence)
+            cost = tischler_cost(frequency, complex_response(pair), coherence, model, band)
+        except CostError as exc:
+            rows.append({"input": source, "output": output, "J": np.nan, "band_low": np.nan,
+                         "band_high": np.nan, "fit": f"not compared: {exc}"})
+            continue
+        rows.append({"input": source, "output": output, "J": cost, "band_low": band[0],
+                     "band_high": band[1], "fit": _fit(cost)})
+    compared = [r["J"] for r in rows if np.isfinite(r["J"])]
+    if not compared:
+        raise VerificationError("no response of the table has a coherent range (coherence "
+                                ">= 0.6) to compare the model on")
+    mean = float(np.mean(compared))
+    rows.append({"input": "all", "output": "mean", "J": mean, "band_low": np.nan,
+                 "band_high": np.nan, "fit": _fit(mean)})
+    return pd.DataFrame(rows)
+
+
+def _fit(cost: float) -> str:
+    return "close" if cost <= 50 else "acceptable" if cost <= 100 else "poor"

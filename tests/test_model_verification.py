@@ -175,3 +175,95 @@ def test_modes_need_simulate(capsys):
                  str(FIXTURES / "bo105_80kt_sweep.truth.json"), "--segments",
                  str(FIXTURES / "bo105_80kt_sweep.truth.json"), "--modes", "m.csv"])
     assert code == 2 and "--modes needs --simulate" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def pitch_sweep():
+    """A 90 s longitudinal sweep of 0.3-12 rad/s, the pilot holding the other axes (with a
+    remnant on their controls), and its responses conditioned on the other controls."""
+    from flightlog.frequency import bo105
+    from flightlog.frequency.response import frequency_response_frame
+
+    frame, _ = bo105.sweep_flight("theta1s")
+    responses = frequency_response_frame(frame, "theta1s", ["q", "theta", "u", "w"],
+                                         condition=["theta0", "theta1c", "theta0tr"],
+                                         band=bo105.BAND)
+    return frame, responses
+
+
+def _helisim_model(frame, factor: float = 1.0):
+    from flightlog.sim.flights import axis_form
+    from flightlog.sim.helisim import helisim_derivatives
+
+    truth = axis_form(helisim_derivatives(80))
+    table = derivative_table({k: factor * v for k, v in truth.items()})
+    return identified_model(table, frame[frame["time"] < 4.0].mean().to_dict(),
+                            _model_aircraft())
+
+
+def test_the_true_model_matches_the_measured_frequency_responses(pitch_sweep):
+    from flightlog.model_verification import frequency_verification
+
+    frame, responses = pitch_sweep
+    costs = frequency_verification(_helisim_model(frame), responses).set_index("output")
+    # measured: J 7.3 (q), 8.2 (theta), 3.1 (w) over their coherent ranges from 0.7-1.1 to
+    # 12 rad/s; u has none (its coherence stays under 0.6) and is left out of the mean
+    assert costs.loc["q", "J"] < 20 and costs.loc["theta", "J"] < 25, costs
+    assert costs.loc["w", "J"] < 10, costs
+    assert np.isnan(costs.loc["u", "J"]) and costs.loc["u", "fit"].startswith("not compared")
+    assert costs.loc["mean", "J"] == pytest.approx(costs.loc[["q", "theta", "w"], "J"].mean())
+    assert set(costs.loc[["q", "theta", "w", "mean"], "fit"]) == {"close"}
+    # measured: halved derivatives give J 357-446
+    halved = frequency_verification(_helisim_model(frame, 0.5), responses).set_index("output")
+    assert (halved.loc[["q", "theta", "w"], "J"] > 200).all(), halved
+    assert set(halved.loc[["q", "theta", "w", "mean"], "fit"]) == {"poor"}
+
+
+def test_verify_frequency_command(pitch_sweep, tmp_path, capsys):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from flightlog.frequency.response import write_response
+
+    frame, responses = pitch_sweep
+    flight = tmp_path / "sweep.parquet"
+    pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), flight)
+    write_response(responses[responses["output"] != "u"], tmp_path / "response.csv")
+    pd.DataFrame([{"kind": "sweep", "axis": "theta1s", "t_start": 4.0, "t_end": 95.0,
+                   "analysis_end": 99.0}]).to_csv(tmp_path / "segments.csv", index=False)
+    from flightlog.sim.flights import axis_form
+    from flightlog.sim.helisim import helisim_derivatives
+
+    derivative_table(axis_form(helisim_derivatives(80)), "ols").to_csv(
+        tmp_path / "derivatives.csv", index=False)
+    costs = tmp_path / "costs.csv"
+    code = main(["verify", str(flight), "--aircraft", "bo105", "--derivatives",
+                 str(tmp_path / "derivatives.csv"), "--segments", str(tmp_path / "segments.csv"),
+                 "--method", "ols", "--frequency", str(tmp_path / "response.csv"),
+                 "-o", str(costs), "--plot", str(tmp_path / "bode.png")])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert "Tischler's J" in out and "band [rad/s]" in out
+    written = pd.read_csv(costs).set_index("output")
+    assert list(written.index) == ["q", "theta", "w", "mean"]
+    # the trim is the 1 s before the segment, not the first 4 s: J as measured above
+    assert written.loc["mean", "J"] < 15, written
+    assert (tmp_path / "bode.png").read_bytes()[:4] == b"\x89PNG"
+    both = main(["verify", str(flight), "--aircraft", "bo105", "--derivatives",
+                 str(tmp_path / "derivatives.csv"), "--segments", str(tmp_path / "segments.csv"),
+                 "--simulate", "--frequency", str(tmp_path / "response.csv")])
+    assert both == 2 and "not both" in capsys.readouterr().err
+
+
+def test_aircraft_of_a_flight_table_is_not_replaced(tmp_path, capsys):
+    flight = tmp_path / "flight.parquet"
+    assert main(["ingest", str(FIXTURES / "bo105_80kt_3211.mcap"), "--map",
+                 str(FIXTURES / "bo105_80kt_3211.map.toml"), "-o", str(flight),
+                 "--quiet"]) == 0
+    other = tmp_path / "heavy.toml"
+    other.write_text('name = "heavy"\nmass = 2500.0\nIxx = 1433.0\nIyy = 4973.0\n'
+                     'Izz = 4099.0\nIxz = 660.0\n')
+    capsys.readouterr()
+    code = main(["segment", str(flight), "--aircraft", str(other)])
+    err = capsys.readouterr().err
+    assert code == 1 and "names its aircraft (BO 105 (Padfield" in err and "Traceback" not in err
