@@ -420,14 +420,19 @@ def _filtered(model: StateSpaceModel, thetas: np.ndarray, gains: list[np.ndarray
 
 
 def _sensitivities(predict, theta, f, whitener, predicted) -> list[Response] | None:
-    """``d y~ / d(theta, F)`` of each record by forward differences, as
-    :class:`~estimator.state_space.Response` objects (sensitivity (ny, n, n_par))."""
+    """``d y~ / d(theta, F)`` of each record by forward differences (backward ones where a
+    forward step leaves the constraint, as near its boundary), as
+    :class:`~estimator.state_space.Response` objects (sensitivity (ny, n, n_par)); None
+    where neither keeps it."""
     point = np.r_[theta, f]
-    steps = STEP * np.maximum(np.abs(point), 1.0)
-    shifted = point[None] + np.diag(steps)
     n_model = len(theta)
-    moved = predict(shifted[:, :n_model], shifted[:, n_model:], whitener)
-    if moved is None:
+    for sign in (1.0, -1.0):
+        steps = sign * STEP * np.maximum(np.abs(point), 1.0)
+        shifted = point[None] + np.diag(steps)
+        moved = predict(shifted[:, :n_model], shifted[:, n_model:], whitener)
+        if moved is not None:
+            break
+    else:
         return None
     out = []
     for base, plus in zip(predicted, moved, strict=True):
