@@ -401,7 +401,7 @@ def reconstruct_flight_path(
     reference: str = "u",
     gravity: float = STANDARD_GRAVITY,
     max_iterations: int = 100,
-    tolerance: float = 0.01,
+    tolerance: float = 0.05,
     residuals: str = "coloured",
     span: float = 10.0,
 ) -> FlightPathResult:
@@ -426,7 +426,9 @@ def reconstruct_flight_path(
         [m/s^2]
     max_iterations : int
     tolerance : float
-        Largest step, relative to its Cramér-Rao bound, at which the fit has converged. [-]
+        Largest step, relative to its Cramér-Rao bound, at which the fit has converged
+        (what is left to gain is then a twentieth of a standard deviation; on the real
+        ATTAS record 0.01 takes twice the iterations for the same table). [-]
     residuals : {"coloured", "white"}
         Standard deviations corrected for coloured residuals, or the bound alone.
     span : float

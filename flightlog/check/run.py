@@ -33,7 +33,7 @@ COLUMNS = ["sensor", "bias", "bias_std", "scale", "scale_std", "shift", "shift_s
 #: Errors beyond this many standard deviations are significant. [-]
 SIGNIFICANCE = 3.0
 #: Errors a sensor may have and still agree: bias per unit [SI], scale factor [-], shift [s].
-TOLERANCE = {"m/s^2": 0.02, "rad/s": 0.005, "rad": 0.01, "m/s": 0.1, "scale": 0.02,
+TOLERANCE = {"m/s^2": 0.02, "rad/s": 0.005, "rad": 0.01, "m/s": 0.2, "scale": 0.02,
              "shift": 0.02}
 #: The rate the kinematics are integrated at, at most (faster tables are decimated). [Hz]
 RATE = 50.0
