@@ -218,7 +218,11 @@ def _cutoff(text: str | None) -> float | None:
 
 
 @cli.command("estimate")
-@flight_input
+@click.argument("flights", nargs=-1, required=True,
+                type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--map", "mapping", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="For recordings: their channel map TOML.")
+@click.option("--aircraft", help="For recordings: aircraft TOML or built-in name (bo105).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               help="Derivatives CSV to write: derivative, output, input, value (forces per "
                    "unit mass, moments per axis inertia: the mean of the delta-method "
@@ -241,10 +245,10 @@ def _cutoff(text: str | None) -> float | None:
 @click.option("--outputs", help="Comma-separated output columns [SI]. Default: X,Y,Z,L,M,N.")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of the network and the bootstrap.")
-@click.option("--segments", "segments_path",
+@click.option("--segments", "segments_paths", multiple=True,
               type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="Segments CSV (flightlog segment): estimate on their spans, t_start to "
-                   "analysis_end [s].")
+                   "analysis_end [s]; with several FLIGHTS one per flight, in their order.")
 @click.option("--kind", type=click.Choice(MANOEUVRES),
               help="With --segments: only this kind of manoeuvre.")
 @click.option("--axis", metavar="CONTROL",
@@ -260,33 +264,43 @@ def _cutoff(text: str | None) -> float | None:
               help="Parquet file of every derivative's trace: time [s] and one column per "
                    "derivative (unit in the field metadata); with --method both prefixed "
                    "rbfn: and ols:.")
-def estimate_command(flight: Path, mapping: Path | None, aircraft: str | None,
+def estimate_command(flights: tuple[Path, ...], mapping: Path | None, aircraft: str | None,
                      output: Path | None, method: str, window: str | None, inputs: str | None,
-                     outputs: str | None, seed: int, segments_path: Path | None,
+                     outputs: str | None, seed: int, segments_paths: tuple[Path, ...],
                      kind: str | None, axis: str | None, per_segment: bool,
                      lowpass: str | None, traces_path: Path | None) -> None:
-    """Estimate stability and control derivatives of FLIGHT.
+    """Estimate stability and control derivatives of FLIGHTS.
 
-    FLIGHT is a flight table (.parquet, .arrow) or a recording (.mcap with --map, .csv).
+    Each FLIGHT is a flight table (.parquet, .arrow) or a recording (.mcap with --map, .csv).
+    Several flights of one aircraft give one fit to them all (repeated manoeuvres), each
+    record with its own initial state in output error.
     """
-    from flightlog.estimation import estimate_flight, estimate_per_segment
+    from flightlog.estimation import estimate_flight, estimate_flights, estimate_per_segment
     from flightlog.traces import write_traces
 
     if per_segment and traces_path:
         raise click.UsageError("--traces writes the traces of one fit; not with --per-segment")
-    table = open_flight(flight, mapping, aircraft)
+    several = len(flights) > 1
+    if several and (per_segment or traces_path or window):
+        raise click.UsageError("--per-segment, --traces and --window take one FLIGHT")
+    if segments_paths and len(segments_paths) != len(flights):
+        raise click.UsageError(f"{len(segments_paths)} --segments for {len(flights)} "
+                               "FLIGHTS: give one segments CSV per flight, in their order")
+    if not segments_paths and (kind or axis or per_segment):
+        raise click.UsageError("--kind, --axis and --per-segment need --segments")
+    tables = [open_flight(flight, mapping, aircraft) for flight in flights]
     options = {"inputs": parse_names(inputs), "outputs": parse_names(outputs), "method": method,
                "window": parse_window(window), "seed": seed, "lowpass": _cutoff(lowpass)}
-    if segments_path is None:
-        if kind or axis or per_segment:
-            raise click.UsageError("--kind, --axis and --per-segment need --segments")
-        chosen = None
-    else:
-        chosen = _chosen_segments(segments_path, table, kind, axis)
+    chosen = [_chosen_segments(path, table, kind, axis)
+              for path, table in zip(segments_paths, tables, strict=True)] \
+        if segments_paths else None
     if per_segment:
-        derivatives, traces = estimate_per_segment(table, chosen, **options), None
+        derivatives, traces = estimate_per_segment(tables[0], chosen[0], **options), None
+    elif several:
+        options.pop("window")
+        derivatives, traces = estimate_flights(tables, chosen, **options).derivatives, None
     else:
-        result = estimate_flight(table, segments=chosen, **options)
+        result = estimate_flight(tables[0], segments=chosen and chosen[0], **options)
         derivatives, traces = result.derivatives, result.trace_frame()
     if output:
         write_csv(derivatives, output)
@@ -299,8 +313,9 @@ def estimate_command(flight: Path, mapping: Path | None, aircraft: str | None,
     if options["lowpass"] and method not in ("oem", "fdee"):
         filtered = (f", inputs and outputs low-passed at {options['lowpass']:g} Hz"
                     + (" for rbfn and ols" if method == "all" else ""))
-    print_frame(derivatives, f"{len(derivatives)} derivatives of {flight.name}{filtered}",
-                columns)
+    names = ", ".join(f.name for f in flights)
+    names = f"{len(flights)} flights ({names})" if several else names
+    print_frame(derivatives, f"{len(derivatives)} derivatives of {names}{filtered}", columns)
     for path in filter(None, (output, traces_path)):
         stdout.print(f"wrote {path}")
 

@@ -516,28 +516,35 @@ def estimate(table: pa.Table | pd.DataFrame, *, traces: bool = False, **options
     return (result.derivatives, result.trace_frame()) if traces else result.derivatives
 
 
-def estimate_flights(tables: Sequence[pa.Table | pd.DataFrame], **options) -> Estimate:
+def estimate_flights(tables: Sequence[pa.Table | pd.DataFrame],
+                     segments: Sequence[pd.DataFrame | None] | None = None,
+                     **options) -> Estimate:
     """One fit to several records of the same aircraft (repeated manoeuvres): their samples
     pooled, each record its own initial state in output error.
 
     The records are laid end to end on one time axis, a gap between each (so that the
-    low-pass and output error take them apart); ``time`` of the result is on that axis. The
-    options are :func:`estimate_flight`'s; ``window`` and ``segments`` apply to that axis.
+    low-pass and output error take them apart); ``time`` of the result is on that axis.
+    ``segments`` gives each record's segments on its own time (None for a record used
+    whole); the other options are :func:`estimate_flight`'s, ``window`` on the joined axis.
 
     Raises
     ------
     EstimationError
-        No records, or records of different aircraft.
+        No records, records of different aircraft, or not one segments table per record.
     """
     if not tables:
         raise EstimationError("no flight tables to estimate from")
+    if segments is not None and len(segments) != len(tables):
+        raise EstimationError(f"{len(segments)} segment tables for {len(tables)} flight tables: "
+                              "give one per flight, in the same order")
     frames, units, offset = [], {}, 0.0
     aircraft = [_aircraft(t, t if isinstance(t, pd.DataFrame) else pd.DataFrame())
                 for t in tables]
     if any(a != aircraft[0] for a in aircraft):
         raise EstimationError("the flight tables are of different aircraft: "
                               f"{', '.join(sorted({str(a and a.name) for a in aircraft}))}")
-    for table in tables:
+    shifted = []
+    for k, table in enumerate(tables):
         frame = table.to_pandas() if isinstance(table, pa.Table) else table.copy()
         if isinstance(table, pa.Table):
             units |= {c: column_unit(table, c) for c in table.column_names
@@ -547,13 +554,23 @@ def estimate_flights(tables: Sequence[pa.Table | pd.DataFrame], **options) -> Es
         time = frame["time"].to_numpy(dtype=float)
         step = float(np.median(np.diff(time)))
         frame["time"] = time - time[0] + offset
+        own = segments[k] if segments is not None else None
+        if own is None:  # the whole record: one span from its start to its end
+            own = pd.DataFrame({"kind": ["record"], "axis": ["all"], "t_start": [time[0]],
+                                "t_end": [time[-1]], "analysis_end": [time[-1]]})
+        own = own.copy()
+        for column in ("t_start", "t_end", "analysis_end"):
+            if column in own:
+                own[column] = own[column] - time[0] + offset
+        shifted.append(own)
         offset = float(frame["time"].iloc[-1]) + 10 * step
         frames.append(frame)
     joined = pd.concat(frames, ignore_index=True)
     joined.attrs["units"] = units
     if aircraft[0] is not None:
         joined.attrs["aircraft"] = aircraft[0].to_dict()
-    return estimate_flight(joined, **options)
+    spans = pd.concat(shifted, ignore_index=True) if segments is not None else None
+    return estimate_flight(joined, segments=spans, **options)
 
 
 def estimate_per_segment(table: pa.Table | pd.DataFrame, segments: pd.DataFrame,
