@@ -46,6 +46,10 @@ NOISE_LAG = 0.1  # [s] over which flight motion stays correlated and sensor nois
 #: Rigid-body responses to 3211s, doublets and sweeps lie below it; white sensor noise at
 #: 100 Hz keeps 4 % of its variance.
 LOWPASS = 2.0
+#: Low-pass cutoff of the measured inputs in filter error, whose outputs stay as recorded:
+#: above the 3211s' and doublets' content, below the thinned Nyquist frequency (at most a
+#: quarter of the table's rate). [Hz]
+INPUT_LOWPASS = 5.0
 # The derivatives that dominate the BO 105's response at 80 kt (Padfield 2007, Sec. 4.3): the
 # damping and stiffness of each axis, the main couplings, and each control's primary effect.
 PRIMARY = ("X_u", "X_w", "X_q", "X_theta1s", "Y_v", "Y_p", "Y_theta1c", "Y_theta0tr",
@@ -345,8 +349,12 @@ def _fit_filter_error(time: np.ndarray, columns: dict[str, np.ndarray], mask: np
     turbulence_model`), the process noise driving them; the acceleration model has process
     noise on its rates. The samples are thinned to the slowest sensor of the model's columns
     (the ingest report's source rates): the flight table interpolates slower sensors, and a
-    filter in the loop would predict their interpolated, no longer white, noise. The fits are
-    interpolated back to every sample.
+    filter in the loop would predict their interpolated, no longer white, noise. The measured
+    inputs (controls) are low-passed at ``INPUT_LOWPASS``, the outputs are not: the filter
+    takes the inputs as exact, and their sensor noise, fed through the gain into the gust
+    states, biases the derivatives (on the BO 105 flight of seed 100 in 0.5 m/s of
+    turbulence, 12.8 % median primary error with the controls as recorded, 5.8 % low-passed
+    at 5 Hz, 7.1 % with noise-free controls). The fits are interpolated back to every sample.
     """
     from dataclasses import replace
 
@@ -355,6 +363,12 @@ def _fit_filter_error(time: np.ndarray, columns: dict[str, np.ndarray], mask: np
     from flightlog.perturbation_model import REMAINDER, record_data
 
     model = built.model
+    measured = [c for c in model.inputs if not c.startswith(REMAINDER)]
+    if measured:
+        rate = 1.0 / float(np.median(np.diff(time)))
+        smooth = _lowpass(time, np.column_stack([columns[c] for c in measured]),
+                          min(INPUT_LOWPASS, rate / 4))
+        columns = columns | {c: smooth[:, k] for k, c in enumerate(measured)}
     data, dt = record_data(time, columns, mask, built, trim)
     step = _white_noise_step(table, [*model.inputs, *model.outputs], dt)
     thinned = [(u[::step], z[::step]) for u, z in data]

@@ -32,6 +32,8 @@ DT = 0.04  # [s]
 TRUE = np.array([-2.0, 0.5, -6.0, 0.3, 0.01, -0.1, -0.4, -0.2, 1.0, 0.005])
 DERIVATIVES = [0, 1, 2, 3, 5, 6, 7, 8]
 PROCESS_NOISE = np.array([0.1, 0.05])  # [rad/s / sqrt(s)]
+#: Turbulent BO 105 flights: one, each taking 10-25 s on two shared cores.
+SEEDS = (101,)
 
 
 @pytest.fixture(autouse=True)
@@ -165,8 +167,8 @@ def test_no_convergence_is_an_error_that_says_how_far_it_got():
 
 @pytest.fixture(scope="module")
 def turbulent(tmp_path_factory):
-    """Filter error (`flightlog estimate --method fem`) and least squares on two BO 105
-    flights in turbulence: each one's median error of the primary derivatives."""
+    """Filter error (`flightlog estimate --method fem`) and least squares on BO 105 flights
+    in turbulence: each one's median error of the primary derivatives."""
     folder = tmp_path_factory.mktemp("turbulent")
     errors = {"fem": [], "ols": []}
     for seed in SEEDS:
@@ -186,33 +188,18 @@ def turbulent(tmp_path_factory):
     return fem, errors
 
 
-SEEDS = (100, 101)
-
-
 def median_error(rows, truth):
     rows = rows.set_index("derivative")
     return float(np.median([abs(rows.loc[n, "value"] / truth[n] - 1) for n in PRIMARY]))
 
 
 @pytest.mark.slow
-def test_filter_error_in_turbulence(turbulent):
+def test_filter_error_in_turbulence_within_a_quarter_of_least_squares(turbulent):
     fem, errors = turbulent
     assert list(fem.columns) == COLUMNS and set(fem["method"]) == {"fem"} and len(fem) == 60
     assert (fem["std"] > 0).all()
-    # measured: 12.8 % and 14.5 % against least squares' 51.0 % and 44.1 % (output error
-    # 9.1 % and 5.1 %; the filter without the gust states, process noise on every state
-    # instead, 21.8 % and 16.4 %)
-    assert np.mean(errors["fem"]) <= 0.17, errors
-    assert np.mean(errors["ols"]) >= 0.35, errors
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured: the filter-error median error is 0.29 of "
-                   "least squares' on these flights (13.6 % against 47.6 %), 0.35 over the "
-                   "flights of seeds 100-103 (14.7 % against 42.1 %; output error 6.0 %); "
-                   "the first-order gust model of estimator.filter_error.turbulence_model "
-                   "leaves Dryden's second-order v and w gusts in the innovations of p, q "
-                   "and L")
-def test_filter_error_within_a_quarter_of_least_squares_in_turbulence(turbulent):
-    _, errors = turbulent
+    # measured on this flight: 4.7 % against least squares' 44.1 % (0.11 of it; output error
+    # 5.1 %); on seeds 100, 102, 103: 5.8 %, 2.9 %, 3.7 % against 51.0 %, 40.0 %, 28.1 %
     assert np.mean(errors["fem"]) <= 0.25 * np.mean(errors["ols"]), errors
+    assert np.mean(errors["fem"]) <= 0.09, errors
+    assert np.mean(errors["ols"]) >= 0.35, errors
