@@ -466,9 +466,13 @@ def _verify_frequency(table, derivatives, chosen, method: str, response_path: Pa
 @click.option("--decimate", type=click.IntRange(min=1),
               help="Keep every N-th sample of every series (a gap if any sample it stands for "
                    "is null). Default: every sample.")
+@click.option("--response", "response_paths", multiple=True,
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Frequency-response CSV (flightlog frequency-response), shown as its Bode "
+                   "plot and summary in a tab of its own; may be given several times.")
 def review_command(flight: Path, mapping: Path | None, aircraft: str | None, output: Path,
                    derivatives_path: Path | None, segments_path: Path | None, compute: bool,
-                   decimate: int | None) -> None:
+                   decimate: int | None, response_paths: tuple[Path, ...]) -> None:
     """Write FLIGHT as a Rerun recording that opens on a ready layout.
 
     Signals by group, manoeuvres, derivatives and documents; FLIGHT is a flight table
@@ -492,8 +496,12 @@ def review_command(flight: Path, mapping: Path | None, aircraft: str | None, out
         estimate = estimate_flight(table, segments=chosen if len(chosen) else None,
                                    with_fits=True)
         extra = {"segments": found, **from_estimate(estimate)}
+    names = [p.stem for p in response_paths]
+    if len(set(names)) < len(names):
+        raise click.UsageError("--response files need different names (each names its tab)")
     write_review(table, output, derivatives=derivatives_path, segments=segments_path,
-                 decimate=decimate, **extra)
+                 decimate=decimate, responses=dict(zip(names, response_paths, strict=True)),
+                 **extra)
     stdout.print(f"wrote {output} ({table.num_rows} rows, {table.num_columns - 1} signals); "
                  f"open it with: rerun {output}")
 

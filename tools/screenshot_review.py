@@ -2,7 +2,8 @@
 headless browser: the pictures of ``docs/review.md``.
 
 The demo's review (the 80 kt 3211 flight, its segments, both methods' derivatives, traces and
-fits) is written once per tab, each opening on that tab (``write_review(..., active=TAB)``);
+fits; for the frequency tab the response of a simulated 90 s pitch sweep) is written once per
+tab, each opening on that tab (``write_review(..., active=TAB)``);
 ``rerun REVIEW.rrd --web-viewer --renderer webgl`` serves it, and Chromium (Debian's
 ``chromium``, driven by Playwright, WebGL through SwiftShader) shows it at ``--size`` and
 writes the PNG once the viewer has drawn it. Needs ``pip install -e ".[screenshots]"`` and
@@ -36,7 +37,8 @@ CHROMIUM = "/usr/bin/chromium"
 #: Each tab, and the file its picture goes to.
 TABS = {"states & controls": "states_controls", "loads": "loads",
         "derivatives/M": "derivatives_M", "derivatives/X": "derivatives_X",
-        "derivative table": "derivative_table", "fits": "fits"}
+        "derivative table": "derivative_table", "fits": "fits",
+        "frequency responses": "frequency_responses"}
 BROWSER_FLAGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox",
                  "--disable-background-networking", "--disable-component-update",
                  "--disable-sync", "--no-first-run", "--disable-quic"]
@@ -56,9 +58,22 @@ def reviews(folder: Path, tabs: list[str]) -> dict[str, Path]:
     segments = segment(table)
     estimate = estimate_flight(table, segments=segments[segments["kind"] == "3211"],
                                method="both", with_fits=True)
+    responses = {"pitch sweep": pitch_response()} if "frequency responses" in tabs else None
     return {tab: write_review(table, folder / f"{TABS[tab]}.rrd", segments=segments,
-                              active=tab, **from_estimate(estimate))
+                              active=tab, responses=responses, **from_estimate(estimate))
             for tab in tabs}
+
+
+def pitch_response():
+    """q and theta over theta1s of the 90 s simulated longitudinal sweep (0.3-12 rad/s, the
+    pilot holding the other axes), conditioned on the other controls."""
+    from flightlog.frequency import bo105
+    from flightlog.frequency.response import frequency_response_frame
+
+    frame, _ = bo105.sweep_flight("theta1s")
+    return frequency_response_frame(frame, "theta1s", ["q", "theta"],
+                                    condition=["theta0", "theta1c", "theta0tr"],
+                                    band=bo105.BAND)
 
 
 def shoot(recording: Path, picture: Path, size: tuple[int, int], wait: float) -> None:

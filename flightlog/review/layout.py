@@ -3,7 +3,7 @@
 ::
 
     +------------------------------------------------+------------------+
-    | [states & controls] [loads] [derivatives] [fits] [other]          |
+    | [states & controls] [loads] [derivatives] [fits] [frequency] [other] |
     |  manoeuvre indicators                           | segment log      |
     |  controls [rad]                                 |                  |
     |  velocities [m/s], rates [rad/s], attitudes     +------------------+
@@ -53,6 +53,7 @@ class Contents:
     span: tuple[float, float] | None = None  # [s] of the record: each plot's time axis
     fits: list[str] = field(default_factory=list)
     documents: list[str] = field(default_factory=list)
+    responses: list[str] = field(default_factory=list)  # frequency responses, by name
 
 
 def _signal_views(contents: Contents, groups: tuple[str, ...]) -> list[rrb.TimeSeriesView]:
@@ -130,6 +131,14 @@ def blueprint(contents: Contents, active: str | None = None) -> rrb.Blueprint:
                                      f"{FIT_KEY}", f"/fit/{paths.part(output)}",
                                      legend=NO_LEGEND)
                                for output in contents.fits], name="fits"))
+    if contents.responses:  # each Bode picture over its summary
+        tabs.append(rrb.Tabs(*[
+            rrb.Vertical(rrb.Spatial2DView(name=f"{name}: Bode (magnitude, phase, coherence)",
+                                           origin=paths.response(name)),
+                         rrb.TextDocumentView(name=f"{name}: pairs and coherent ranges",
+                                              origin=paths.response(name, "summary")),
+                         row_shares=[4, 1], name=name)
+            for name in contents.responses], name="frequency responses"))
     units = sorted(set(contents.other_units.values()))
     tabs += _tab("other signals", [
         _plot(contents, f"[{unit}]" if unit else "other", "/signals/other",

@@ -12,6 +12,7 @@
                                          derivative_row: value, std, ci_low, ci_high, unit,
                                          identifiable, note (the dataframe tab)
     /docs/<name>                         static markdown documents
+    /frequency/<response>{,/summary}     a frequency response's Bode picture and its summary
 """
 
 from __future__ import annotations
@@ -113,6 +114,11 @@ def fit(output: str, model: str) -> str:
 DERIVATIVE_TABLE = "/derivative_table"
 #: Timeline of the derivative table's rows (0, 1, ...: one per derivative and method).
 TABLE_ROW = "derivative_row"
+
+
+def response(name: str, child: str | None = None) -> str:
+    """Entity of frequency response ``name`` (its Bode picture), or of its ``child``."""
+    return f"/frequency/{part(name)}" + (f"/{child}" if child else "")
 
 
 def document(name: str) -> str:

@@ -28,6 +28,7 @@ from flightlog.review.inputs import (
     read_segments,
 )
 from flightlog.review.layout import Contents, blueprint
+from flightlog.review.responses import check_responses, send_responses
 from flightlog.review.segments import send_segments
 from flightlog.review.series import Timebase, as_float_array, send_scalars
 
@@ -43,6 +44,7 @@ def write_review(
     fits: Mapping | None = None,
     decimate: int | None = None,
     *,
+    responses: Mapping[str, pd.DataFrame | str | Path] | None = None,
     name: str | None = None,
     active: str | None = None,
 ) -> Path:
@@ -76,6 +78,10 @@ def write_review(
     decimate : int, optional
         Keep every ``decimate``-th sample of every series (a sample is a gap if any sample it
         stands for is). Default: every sample.
+    responses : mapping, optional
+        Frequency-response tables (``flightlog frequency-response``), or their CSV files, by
+        the name their tab shows: each its Bode picture and a summary
+        (:mod:`flightlog.review.responses`).
     name : str, optional
         Recording name shown in the viewer; default the source recording's file name.
     active : str, optional
@@ -114,6 +120,7 @@ def write_review(
     manoeuvres = _manoeuvres(segments, time, table, named)
     trace_series = check_traces(traces, time)
     fit_series = check_fits(fits, time, table.column_names)
+    response_tables = check_responses(responses)
     metadata = schema.table_metadata(table)
     start = (metadata.get(schema.META_START_TIME) or {}).get("unix_ns")
     timebase = Timebase(int(start) if start is not None else None)
@@ -135,6 +142,7 @@ def write_review(
                 recording, frame, trace_series, timebase, span, step)
             contents.fits = send_fits(recording, table, fit_series, timebase, step)
             contents.units = {name: schema.unit_of(table, name) or "" for name in contents.fits}
+            contents.responses = send_responses(recording, response_tables)
             contents.documents = _send_documents(recording, table, metadata, frame, manoeuvres,
                                                  fit_series)
             recording.send_blueprint(blueprint(contents, active), make_active=True,
