@@ -234,7 +234,8 @@ def _cutoff(text: str | None) -> float | None:
                    "likelihood (from the least-squares start, on the data as recorded; std "
                    "from the Cramér-Rao bound corrected for coloured residuals), "
                    "filter-error maximum likelihood (fem: the same model with a Kalman filter "
-                   "in the loop and a gust state on u, v and w, for flights in turbulence), "
+                   "in the loop and a gust state on u, v and w, controls low-passed at 5 Hz, "
+                   "for flights in turbulence), "
                    "frequency-domain equation error (fdee: 0.1-2 Hz, each span transformed "
                    "alone, trim and biases out by construction), rbfn and ols side by side "
                    "(both), or rbfn, ols and oem (all).")

@@ -163,10 +163,11 @@ def estimate_flight(
         RBFN delta method, equation-error least squares, output-error maximum likelihood
         (:mod:`flightlog.perturbation_model`; started from least squares, fitted to the data
         as recorded: its likelihood is that of the measurement noise), filter-error maximum
-        likelihood (the same model with process noise on the force and moment equations or
-        the angular accelerations and a Kalman filter in the loop, for flights in
-        turbulence: :mod:`estimator.filter_error`), frequency-domain equation error, rbfn
-        and ols side by side (``both``), or rbfn, ols and oem (``all``).
+        likelihood for flights in turbulence (the same model with a Kalman filter in the
+        loop and a gust state on each of u v w, or process noise on the rates of the
+        acceleration model; controls low-passed at ``INPUT_LOWPASS``, outputs as recorded:
+        :func:`_fit_filter_error`, :mod:`estimator.filter_error`), frequency-domain equation
+        error, rbfn and ols side by side (``both``), or rbfn, ols and oem (``all``).
     window : (float, float), optional
         Time window. [s]
     segments : pandas.DataFrame, optional
@@ -354,7 +355,9 @@ def _fit_filter_error(time: np.ndarray, columns: dict[str, np.ndarray], mask: np
     takes the inputs as exact, and their sensor noise, fed through the gain into the gust
     states, biases the derivatives (on the BO 105 flight of seed 100 in 0.5 m/s of
     turbulence, 12.8 % median primary error with the controls as recorded, 5.8 % low-passed
-    at 5 Hz, 7.1 % with noise-free controls). The fits are interpolated back to every sample.
+    at 5 Hz, 7.1 % with noise-free controls). Without the gust states (process noise on
+    every state instead) the flights of seeds 100 and 101 give 16.3 % and 11.7 %, with them
+    5.8 % and 4.7 %. The fits are interpolated back to every sample.
     """
     from dataclasses import replace
 
