@@ -16,7 +16,7 @@ the loop: the predicted state ``x~`` is corrected by the innovations ``e_k = z_k
     \\hat x_k = \\tilde x_k + K e_k, \\qquad
     \\tilde x_{k+1} = \\Phi \\hat x_k + \\Gamma [u_k, 1], \\qquad K = P C^T R^{-1},
 
-``P`` from the Riccati equation in the continuous form of [1, eq. 5.25],
+``P`` from the Riccati equation in the continuous form of [1, ch. 5],
 ``A P + P A^T - P C^T (R \\Delta t)^{-1} C P + F F^T = 0``
 (:func:`scipy.linalg.solve_continuous_are`), and ``R`` the covariance of the innovations.
 The parameters minimise the likelihood of the innovations,
@@ -28,22 +28,34 @@ relaxation: for fixed parameters the innovation covariance, ``R = diag(sum e e^T
 for fixed R a Levenberg-Marquardt step on the parameters, scaled and step-controlled as in
 :func:`estimator.output_error.output_error`, with the sensitivities ``de/dtheta`` by forward
 differences (the gain depends on the parameters through the Riccati equation, which makes
-the analytic ones a second filter per parameter [1, sec. 5.4]). After each update of R the
-F estimates are compensated [1, sec. 5.6]: the Riccati equation is invariant when R and
+the analytic ones a second filter per parameter [1, ch. 5]). After each update of R the
+F estimates are compensated [1, ch. 5; 3]: the Riccati equation is invariant when R and
 ``F F^T`` scale together, so ``F_ii`` is scaled by the square root of the change of R seen
-through the outputs that measure state i,
+through the outputs that measure state i (weighted by their information; with one output
+per state this is the compensation of [1]),
 
 .. math::
 
     F_{ii} \\leftarrow F_{ii} \\Big[\\sum_k w_{ki} R^{new}_{kk} / R^{old}_{kk}
     \\Big/ \\sum_k w_{ki}\\Big]^{1/2}, \\qquad w_{ki} = C_{ki}^2 / R^{old}_{kk},
 
-which keeps the gain, and so the Gauss-Newton step just taken, nearly unchanged (without it
-the relaxation of R and F fight and the iteration stalls). A step is accepted only where
-``R - C P C^T`` (the measurement noise ``G G^T``) stays positive, that is
-``diag(C K) < 1`` [1, sec. 5.5.2]. Fixed: the initial state of each record (least squares
-on its first sample at the start values; the filter forgets it within a few time
+which keeps the gain, and so the Gauss-Newton step just taken, nearly unchanged. A step is
+accepted only where ``R - C P C^T`` (the measurement noise ``G G^T``) stays positive, that
+is ``diag(C K) < 1`` [1, ch. 5]. F starts at ``F_START`` (0.1) of each state's measurement
+scatter per ``sqrt(dt)``, R at the covariance of the residuals of the model without the
+filter, relaxed once the filter runs. Fixed: the initial state of each record (least
+squares on its first sample at the start values; the filter forgets it within a few time
 constants) and the model's fixed matrices.
+
+The relaxation is no descent method: the update of R ignores that the gain depends on it,
+and the likelihood can fall again after its optimum. The fit stops when no step moves a
+parameter by more than ``tolerance`` of its Cramér-Rao bound, or when ``PATIENCE`` (4)
+iterations in a row found no larger likelihood; the estimate is the iterate of the largest
+likelihood.
+
+For gusts that the aerodynamics feel and the velocity sensors do not,
+:func:`turbulence_model` adds a Gauss-Markov gust state per velocity, with the process
+noise on the gusts alone.
 
 At the optimum the standard deviations are the Cramér-Rao bound ``M^-1``,
 ``M = sum_k (de_k/dtheta)^T R^-1 (de_k/dtheta)`` over the parameters and F, corrected for
@@ -60,6 +72,7 @@ References
 .. [3] Maine, R. E., Iliff, K. W., Formulation and implementation of a practical algorithm
    for parameter estimation with process and measurement noise, *SIAM J. Appl. Math.* 41
    (1981) 558-579.
+.. [4] MIL-F-8785C, *Flying Qualities of Piloted Airplanes*, 1980, sec. 3.7 (Dryden forms).
 """
 
 from __future__ import annotations
@@ -86,7 +99,7 @@ from estimator.output_error import (
 )
 from estimator.state_space import BETWEEN, Response, StateSpaceModel, discretize
 
-#: Forward-difference step of the sensitivities, relative to ``max(|theta|, 1)``. [-]
+#: Finite-difference step of the sensitivities, relative to ``max(|theta|, 1)``. [-]
 STEP = 1e-6
 #: Start of each F entry as a fraction of its state's measurement scatter per sqrt(dt): a
 #: gain of about this size on the outputs that measure it (F = 0 is a stationary point of the
@@ -300,6 +313,7 @@ def filter_error(
     std = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         correlation = covariance / np.outer(std, std)
+        insensitivity = 1.0 / np.sqrt(np.diag(information))
     value = np.r_[theta, np.abs(f)]
     half = scipy.stats.norm.ppf(0.5 + confidence_level / 2) * std
     names = (*model.parameters, *(f"F_{s}" for s in noisy))
@@ -307,7 +321,7 @@ def filter_error(
         parameters=names, value=value, std=std,
         std_white=np.sqrt(np.clip(np.diag(bound), 0.0, None)),
         ci_low=value - half, ci_high=value + half, correlation=correlation,
-        insensitivity=1.0 / np.sqrt(np.diag(information)),
+        insensitivity=insensitivity,
         correlated=_correlated(names, correlation), x0=x0,
         noise_covariance=np.linalg.inv(whitener.T @ whitener),
         fits=[y[0] for y in predicted], residual_lags=lags, iterations=iterations,
@@ -443,7 +457,7 @@ def _sensitivities(predict, theta, f, whitener, predicted) -> list[Response] | N
 
 def _relax_and_compensate(v, n_total, whitener, f, model, theta, where, predict):
     """R relaxed to the innovations' covariance, F compensated for the change
-    [1, sec. 5.6] (module docstring), and the filter's predictions there. Where the
+    (module docstring), and the filter's predictions there. Where the
     compensated F breaks the constraint it is shrunk until it holds; None where that
     takes more than 20 shrinkings by 0.7."""
     old = 1.0 / np.diag(whitener.T @ whitener)
