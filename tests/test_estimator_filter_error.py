@@ -14,15 +14,18 @@ import json
 import warnings
 
 import numpy as np
+import pandas as pd
 import pytest
+import scipy.io
 import threadpoolctl
+from fvsysid import SHARED, require
 from numpy.testing import assert_allclose
 
 from estimator import ConvergenceError, StateSpaceModel, output_error
 from estimator.filter_error import filter_error, turbulence_model
 from estimator.state_space import discretize
 from flightlog import FlightLogWarning, read_flight
-from flightlog.estimation import COLUMNS, PRIMARY, estimate_flight
+from flightlog.estimation import COLUMNS, PRIMARY, _white_noise_step, estimate_flight
 from flightlog.sim.flights import fly, input_sequence
 from flightlog.sim.recording import write_recording
 
@@ -185,6 +188,9 @@ def turbulent(tmp_path_factory):
         with threadpoolctl.threadpool_limits(1):
             fem = estimate_flight(table, method="fem").derivatives
         errors["fem"].append(median_error(fem, derivatives))
+    # velocities and attitude at 50 Hz in the 200 Hz table: one sample in four is white
+    assert _white_noise_step(table, ["u", "p", "X", "theta0"], 0.005) == 4
+    assert _white_noise_step(table, ["p", "X"], 0.005) == 2
     return fem, errors
 
 
@@ -203,3 +209,33 @@ def test_filter_error_in_turbulence_within_a_quarter_of_least_squares(turbulent)
     assert np.mean(errors["fem"]) <= 0.25 * np.mean(errors["ols"]), errors
     assert np.mean(errors["fem"]) <= 0.09, errors
     assert np.mean(errors["ols"]) >= 0.35, errors
+
+
+def test_attas_lands_in_the_least_squares_intervals():
+    """Jategaonkar's (2015) ATTAS aileron/rudder records fAttasAilRud1 and fAttasAilRud2 (four
+    30 s records; states p r, inputs beta, aileron, rudder, biases; channels as in
+    ``tests/test_output_error_flights.py``): filter error converges from least squares and,
+    measured, lands inside all ten of its 95 % intervals, where output error leaves three
+    (pdot_p, rdot_r, pdot_rudder)."""
+    frames, offset = [], 0.0
+    for name in ("fAttasAilRud1", "fAttasAilRud2"):
+        data = scipy.io.loadmat(require(SHARED / "flight-data" / "fvsysid" / f"{name}.mat"))[name]
+        column = {"time": data[:, 0] - data[0, 0] + offset}
+        for label, number in [("p", 7), ("r", 9), ("beta", 14), ("pdot", 17), ("rdot", 19),
+                              ("rudder", 30)]:
+            column[label] = np.deg2rad(data[:, number - 1])
+        column["aileron"] = np.deg2rad(data[:, 27] - data[:, 28]) / 2
+        frames.append(pd.DataFrame(column))
+        offset = column["time"][-1] + 100.0
+    frame = pd.concat(frames, ignore_index=True)
+    frame.attrs["units"] = {"beta": "rad", "aileron": "rad", "rudder": "rad"}
+    lateral = {"inputs": ["p", "r", "beta", "aileron", "rudder"], "outputs": ["pdot", "rdot"],
+               "lowpass": None}
+    ols = estimate_flight(frame, method="ols", **lateral).derivatives.set_index("derivative")
+    fem = estimate_flight(frame, method="fem", **lateral).derivatives.set_index("derivative")
+    inside = fem["value"].between(ols["ci_low"], ols["ci_high"])
+    assert inside.all(), fem["value"][~inside]
+    # measured: pdot_p -2.155 (least squares -2.123, output error -2.196), rdot_r -0.438
+    # (-0.427, -0.469), pdot_rudder 1.237 (1.252, 1.110)
+    assert_allclose(fem.loc[["pdot_p", "rdot_r", "pdot_rudder"], "value"],
+                    [-2.155, -0.438, 1.237], atol=0.01)
