@@ -234,8 +234,8 @@ def _cutoff(text: str | None) -> float | None:
                    "likelihood (from the least-squares start, on the data as recorded; std "
                    "from the Cramér-Rao bound corrected for coloured residuals), "
                    "filter-error maximum likelihood (fem: the same model with a Kalman filter "
-                   "in the loop and a gust state on u, v and w, controls low-passed at 5 Hz, "
-                   "for flights in turbulence), "
+                   "in the loop and a gust state on u, v and w, measured inputs low-passed at "
+                   "5 Hz, for flights in turbulence), "
                    "frequency-domain equation error (fdee: 0.1-2 Hz, each span transformed "
                    "alone, trim and biases out by construction), rbfn and ols side by side "
                    "(both), or rbfn, ols and oem (all).")
@@ -311,7 +311,11 @@ def estimate_command(flights: tuple[Path, ...], mapping: Path | None, aircraft: 
                            "ci_high", "at_trim", "unit", "identifiable", "note")
                if c in derivatives]
     filtered = ""  # output error and fdee fit the data as recorded
-    if options["lowpass"] and method not in ("oem", "fdee"):
+    if method == "fem":
+        from flightlog.estimation import INPUT_LOWPASS
+
+        filtered = f", measured inputs low-passed at {INPUT_LOWPASS:g} Hz, outputs as recorded"
+    elif options["lowpass"] and method not in ("oem", "fdee"):
         filtered = (f", inputs and outputs low-passed at {options['lowpass']:g} Hz"
                     + (" for rbfn and ols" if method == "all" else ""))
     names = ", ".join(f.name for f in flights)
