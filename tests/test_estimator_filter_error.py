@@ -1,5 +1,5 @@
 """Filter-error maximum likelihood: a linear model in white process noise with known answers,
-and the BO 105 in unmeasured turbulence against least squares.
+the BO 105 in unmeasured turbulence against least squares, and the real ATTAS records.
 
 The linear model is a lateral-directional postulate (states p r, inputs aileron and rudder, a
 bias on each state equation), 25 Hz, 60 s, two doublets on each control, process noise
