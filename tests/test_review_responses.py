@@ -66,3 +66,23 @@ def test_bad_responses(tmp_path, capsys):
     code = main(["review", str(flight), "-o", str(tmp_path / "x.rrd"), "--response",
                  str(tmp_path / "pitch.csv")])
     assert code == 0 and (tmp_path / "x.rrd").stat().st_size > 20_000
+
+
+def test_derivative_tabs_carry_the_manoeuvre_strip():
+    from flightlog.review.layout import Contents, blueprint
+
+    def find(container, name):
+        if getattr(container, "name", None) == name:
+            return container
+        found = [find(c, name) for c in getattr(container, "contents", None) or []]
+        return next((f for f in found if f is not None), None)
+
+    def tab(contents):
+        return find(blueprint(contents).root_container, "derivatives").contents[0]
+
+    with_segments = tab(Contents(lanes=["theta0"], derivatives={"M": ["M_q"]}, span=(0, 70)))
+    strip, grid = with_segments.contents
+    assert with_segments.name == "M" and strip.origin == "/segments/indicator"
+    assert type(grid).__name__ == "Grid" and grid.contents[0].origin == "/derivatives/M/M_q"
+    alone = tab(Contents(derivatives={"M": ["M_q"]}, span=(0, 70)))
+    assert [type(v).__name__ for v in alone.contents] == ["Grid"]

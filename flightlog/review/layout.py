@@ -112,9 +112,12 @@ def blueprint(contents: Contents, active: str | None = None) -> rrb.Blueprint:
                 _indicator_view(contents) + _signal_views(contents, ("controls", "states")))
     tabs += _tab("loads", _indicator_view(contents)
                  + _signal_views(contents, ("accelerations", "loads")))
+    # the manoeuvre strip over each output's plots, on the same time axis: where the trace
+    # comes from (the viewer has no shaded spans)
     derivative_tabs = [
-        rrb.Grid(*[_derivative_view(contents, output, name) for name in names],
-                 name=output)
+        rrb.Vertical(*_indicator_view(contents),
+                     rrb.Grid(*[_derivative_view(contents, output, name) for name in names]),
+                     row_shares=[1, 7] if contents.lanes else None, name=output)
         for output, names in contents.derivatives.items()
     ]
     if derivative_tabs:
