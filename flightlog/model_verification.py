@@ -38,11 +38,11 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from estimator import r2_score, theil_inequality
 from estimator.state_space import MATRICES, StateSpaceModel, response
 from flightlog.aircraft import aircraft_of
 from flightlog.errors import EstimationError, SignalNotFoundError, VerificationError
 from flightlog.estimation import TRIM_WINDOW
+from flightlog.verification import of_method, pooled_metrics
 
 #: Loads normalized by the aircraft's mass or axis inertia in the perturbation model.
 _NORMALIZED_BY = {"X": "mass", "Y": "mass", "Z": "mass", "L": "Ixx", "M": "Iyy", "N": "Izz"}
@@ -136,13 +136,7 @@ def _model_columns(table, derivatives: pd.DataFrame, segments: pd.DataFrame, met
     needs, checked."""
     from flightlog.perturbation_model import RIGID_BODY
 
-    frame = table.to_pandas() if isinstance(table, pa.Table) else table
-    chosen = derivatives[derivatives["method"] == method]
-    if chosen.empty:
-        raise VerificationError(f"no derivatives of method {method!r} "
-                                f"(have: {', '.join(sorted(set(derivatives['method'])))})")
-    if segments.empty:
-        raise VerificationError("no segment to verify on")
+    frame, chosen = of_method(table, derivatives, segments, method)
     loads = set(chosen["output"]) & set(_NORMALIZED_BY)
     columns = list(dict.fromkeys([*(RIGID_BODY if loads else ()), *chosen["input"],
                                   *chosen["output"]]))
@@ -212,12 +206,7 @@ def simulate_segments(table: pa.Table | pd.DataFrame, derivatives: pd.DataFrame,
             run[name] = z[:, k]
             run[f"{name}_predicted"] = flown[:, k]
         runs.append(pd.DataFrame(run))
-    pooled = pd.concat(runs, ignore_index=True)
-    metrics = pd.DataFrame([
-        {"output": name, "theil": theil_inequality(pooled[name], pooled[f"{name}_predicted"]),
-         "r2": float(r2_score(pooled[name], pooled[f"{name}_predicted"])),
-         "samples": len(pooled)} for name in first.model.outputs])
-    return metrics, runs, first
+    return pooled_metrics(runs, first.model.outputs), runs, first
 
 
 def _fly(identified: IdentifiedModel, measured: dict[str, np.ndarray], dt: float,

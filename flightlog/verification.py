@@ -91,6 +91,20 @@ def verify(table: pa.Table | pd.DataFrame, derivatives: pd.DataFrame, segments: 
     predictions : list of pandas.DataFrame
         Per segment, from :func:`predict_segment`.
     """
+    frame, chosen = of_method(table, derivatives, segments, method)
+    predictions = [predict_segment(frame, chosen, row) for row in segments.itertuples()]
+    return pooled_metrics(predictions, dict.fromkeys(chosen["output"])), predictions
+
+
+def of_method(table: pa.Table | pd.DataFrame, derivatives: pd.DataFrame,
+              segments: pd.DataFrame, method: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The flight table as a DataFrame and the rows of ``method``.
+
+    Raises
+    ------
+    VerificationError
+        No derivatives of ``method``, or no segment to verify on.
+    """
     frame = table.to_pandas() if isinstance(table, pa.Table) else table
     chosen = derivatives[derivatives["method"] == method]
     if chosen.empty:
@@ -98,14 +112,18 @@ def verify(table: pa.Table | pd.DataFrame, derivatives: pd.DataFrame, segments: 
                                 f"(have: {', '.join(sorted(set(derivatives['method'])))})")
     if segments.empty:
         raise VerificationError("no segment to verify on")
-    predictions = [predict_segment(frame, chosen, row) for row in segments.itertuples()]
+    return frame, chosen
+
+
+def pooled_metrics(predictions: list[pd.DataFrame], outputs) -> pd.DataFrame:
+    """Theil's U, R^2 and the sample count of each of ``outputs`` over the segments'
+    ``<output>`` and ``<output>_predicted`` columns pooled."""
     pooled = pd.concat(predictions, ignore_index=True)
-    rows = []
-    for output in dict.fromkeys(chosen["output"]):
-        measured, predicted = pooled[output], pooled[f"{output}_predicted"]
-        rows.append({"output": output, "theil": theil_inequality(measured, predicted),
-                     "r2": float(r2_score(measured, predicted)), "samples": len(pooled)})
-    return pd.DataFrame(rows), predictions
+    return pd.DataFrame([
+        {"output": output,
+         "theil": theil_inequality(pooled[output], pooled[f"{output}_predicted"]),
+         "r2": float(r2_score(pooled[output], pooled[f"{output}_predicted"])),
+         "samples": len(pooled)} for output in outputs])
 
 
 def plot_verification(predictions: list[pd.DataFrame], metrics: pd.DataFrame,
