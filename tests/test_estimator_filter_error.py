@@ -14,9 +14,7 @@ import json
 import warnings
 
 import numpy as np
-import pandas as pd
 import pytest
-import scipy.io
 import threadpoolctl
 from fvsysid import SHARED, require
 from numpy.testing import assert_allclose
@@ -28,6 +26,7 @@ from flightlog import FlightLogWarning, read_flight
 from flightlog.estimation import COLUMNS, PRIMARY, _white_noise_step, estimate_flight
 from flightlog.sim.flights import fly, input_sequence
 from flightlog.sim.recording import write_recording
+from tools.fvsysid import attas_aileron_rudder, joined
 
 STATES, INPUTS = ("p", "r"), ("aileron", "rudder")
 DT = 0.04  # [s]
@@ -217,18 +216,8 @@ def test_attas_lands_in_the_least_squares_intervals():
     ``tests/test_output_error_flights.py``): filter error converges from least squares and,
     measured, lands inside all ten of its 95 % intervals, where output error leaves three
     (pdot_p, rdot_r, pdot_rudder)."""
-    frames, offset = [], 0.0
-    for name in ("fAttasAilRud1", "fAttasAilRud2"):
-        data = scipy.io.loadmat(require(SHARED / "flight-data" / "fvsysid" / f"{name}.mat"))[name]
-        column = {"time": data[:, 0] - data[0, 0] + offset}
-        for label, number in [("p", 7), ("r", 9), ("beta", 14), ("pdot", 17), ("rdot", 19),
-                              ("rudder", 30)]:
-            column[label] = np.deg2rad(data[:, number - 1])
-        column["aileron"] = np.deg2rad(data[:, 27] - data[:, 28]) / 2
-        frames.append(pd.DataFrame(column))
-        offset = column["time"][-1] + 100.0
-    frame = pd.concat(frames, ignore_index=True)
-    frame.attrs["units"] = {"beta": "rad", "aileron": "rad", "rudder": "rad"}
+    folder = require(SHARED / "flight-data" / "fvsysid" / "fAttasAilRud1.mat").parent
+    frame = joined(attas_aileron_rudder(folder))
     lateral = {"inputs": ["p", "r", "beta", "aileron", "rudder"], "outputs": ["pdot", "rdot"],
                "lowpass": None}
     ols = estimate_flight(frame, method="ols", **lateral).derivatives.set_index("derivative")

@@ -7,9 +7,7 @@ Jategaonkar's (2015) aileron/rudder manoeuvres ``fAttasAilRud1`` and ``fAttasAil
 """
 
 import numpy as np
-import pandas as pd
 import pytest
-import scipy.io
 from fvsysid import SHARED, require
 from numpy.testing import assert_allclose
 
@@ -17,6 +15,7 @@ from flightlog import EstimationError, read_flight
 from flightlog.estimation import COLUMNS, PRIMARY, estimate_flight, estimate_flights
 from flightlog.sim.flights import fly, input_sequence
 from flightlog.sim.recording import write_recording
+from tools.fvsysid import attas_aileron_rudder, joined
 
 ATTAS = SHARED / "flight-data" / "fvsysid"
 LATERAL = {"inputs": ["p", "r", "beta", "aileron", "rudder"], "outputs": ["pdot", "rdot"]}
@@ -63,25 +62,10 @@ def test_corrected_intervals_cover_the_truth(bo105):
 
 @pytest.fixture(scope="module")
 def attas():
-    frames, offset = [], 0.0
-    for name in ("fAttasAilRud1", "fAttasAilRud2"):
-        data = scipy.io.loadmat(require(ATTAS / f"{name}.mat"))[name]
-        # channels of fvsysid/README.txt, 1-based: T, PRGX, RRGZ, BECG, PDOT, RDOT,
-        # DAIL_L, DAIL_R, DRUD [s, deg, deg/s, deg/s^2]
-        column = {"time": data[:, 0] - data[0, 0] + offset}
-        for label, number in [("p", 7), ("r", 9), ("beta", 14), ("pdot", 17), ("rdot", 19),
-                              ("rudder", 30)]:
-            column[label] = np.deg2rad(data[:, number - 1])
-        column["aileron"] = np.deg2rad(data[:, 27] - data[:, 28]) / 2
-        frames.append(pd.DataFrame(column))
-        offset = column["time"][-1] + 100.0
-    units = {"beta": "rad", "aileron": "rad", "rudder": "rad"}
-    frame = pd.concat(frames, ignore_index=True)
-    frame.attrs["units"] = units
+    frames = attas_aileron_rudder(require(ATTAS / "fAttasAilRud1.mat").parent)
+    frame = joined(frames)
     derivatives = estimate_flight(frame, **LATERAL, method="all", lowpass=None,
                                   n_resamples=50).derivatives
-    for one in frames:
-        one.attrs["units"] = units
     return derivatives.pivot(index="derivative", columns="method", values="value"), \
         derivatives[derivatives["method"] == "ols"].set_index("derivative"), frames
 

@@ -1,4 +1,4 @@
-"""Output-error maximum likelihood beside least squares and the delta method.
+"""Output-error and filter-error maximum likelihood beside least squares and the delta method.
 
 Flights the tests fly and never fit to: the BO 105 at 80 kt (Helisim derivatives), a 3211 on
 each control, sensors at 50-200 Hz through MCAP,
@@ -27,12 +27,13 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import scipy.io
+import threadpoolctl
 
 from flightlog import FlightLogWarning, read_flight
 from flightlog.estimation import PRIMARY, estimate_flight
 from flightlog.sim.flights import fly, input_sequence
 from flightlog.sim.recording import write_recording
+from tools.fvsysid import attas_aileron_rudder, joined
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs" / "experiments"
@@ -79,32 +80,25 @@ def campaign(name, seeds, methods, options):
 
 
 def attas() -> pd.DataFrame:
-    frames, offset = [], 0.0
-    for name in ("fAttasAilRud1", "fAttasAilRud2"):
-        data = scipy.io.loadmat(ATTAS / f"{name}.mat")[name]
-        column = {"time": data[:, 0] - data[0, 0] + offset}
-        for label, number in [("p", 7), ("r", 9), ("beta", 14), ("pdot", 17), ("rdot", 19),
-                              ("rudder", 30)]:
-            column[label] = np.deg2rad(data[:, number - 1])
-        column["aileron"] = np.deg2rad(data[:, 27] - data[:, 28]) / 2
-        frames.append(pd.DataFrame(column))
-        offset = column["time"][-1] + 100.0
-    frame = pd.concat(frames, ignore_index=True)
-    frame.attrs["units"] = {"beta": "rad", "aileron": "rad", "rudder": "rad"}
-    derivatives = estimate_flight(frame, inputs=["p", "r", "beta", "aileron", "rudder"],
-                                  outputs=["pdot", "rdot"], method="all", lowpass=None,
-                                  n_resamples=200).derivatives
+    frame = joined(attas_aileron_rudder(ATTAS))
+    lateral = {"inputs": ["p", "r", "beta", "aileron", "rudder"], "outputs": ["pdot", "rdot"],
+               "lowpass": None}
+    derivatives = pd.concat([
+        estimate_flight(frame, method="all", n_resamples=200, **lateral).derivatives,
+        estimate_flight(frame, method="fem", **lateral).derivatives], ignore_index=True)
     table = derivatives.pivot(index="derivative", columns="method", values="value")
-    for method in METHODS:
+    for method in (*METHODS, "fem"):
         table[f"{method} std"] = derivatives[derivatives["method"] == method].set_index(
             "derivative")["std"]
     ols = derivatives[derivatives["method"] == "ols"].set_index("derivative")
     table["ols 95 % interval"] = [f"{ols.loc[n, 'ci_low']:.4g} .. {ols.loc[n, 'ci_high']:.4g}"
                                   for n in table.index]
-    table["oem inside"] = [ols.loc[n, "ci_low"] <= table.loc[n, "oem"] <= ols.loc[n, "ci_high"]
-                           for n in table.index]
-    return table[["rbfn", "ols", "oem", "rbfn std", "ols std", "oem std", "ols 95 % interval",
-                  "oem inside"]]
+    for method in ("oem", "fem"):
+        table[f"{method} inside"] = [
+            ols.loc[n, "ci_low"] <= table.loc[n, method] <= ols.loc[n, "ci_high"]
+            for n in table.index]
+    return table[["rbfn", "ols", "oem", "fem", "rbfn std", "ols std", "oem std", "fem std",
+                  "ols 95 % interval", "oem inside", "fem inside"]]
 
 
 def summary(results: pd.DataFrame) -> pd.DataFrame:
@@ -131,15 +125,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=16, help="calm flights with the pilot")
     args = parser.parse_args()
+    with threadpoolctl.threadpool_limits(1):  # the fits are small; more threads contend
+        write_page(args.seeds)
+
+
+def write_page(seeds: int) -> None:
     results = pd.concat([
-        campaign("calm, 1 % noise, holding pilot", range(400, 400 + args.seeds), METHODS,
+        campaign("calm, 1 % noise, holding pilot", range(400, 400 + seeds), METHODS,
                  {"noise": 0.01}),
-        campaign("calm, 1 % noise, hands off", range(500, 500 + max(1, args.seeds // 2)),
+        campaign("calm, 1 % noise, hands off", range(500, 500 + max(1, seeds // 2)),
                  ("ols", "oem"), {"noise": 0.01, "pilot": None}),
         campaign("5 % noise, 0.5 m/s turbulence, u v w inertial", range(100, 104),
-                 ("ols", "oem"), {"noise": 0.05, "turbulence": 0.5, "velocity": "inertial"}),
+                 ("ols", "oem", "fem"),
+                 {"noise": 0.05, "turbulence": 0.5, "velocity": "inertial"}),
     ], ignore_index=True)
     real = attas().reset_index()
+    figures_real = {"fem_inside": int(real["fem inside"].sum())}
     median = results.groupby(["flights", "method"])["error"].median()
     held = results.groupby(["flights", "method"])["coverage"].mean()
     pilot, free, turbulent = results["flights"].unique()
@@ -147,8 +148,11 @@ def main() -> None:
                "cover_pilot": held[pilot, "oem"], "cover_free": held[free, "oem"],
                "turbulent_oem": median[turbulent, "oem"], "turbulent_ols": median[turbulent, "ols"],
                "ratio": median[turbulent, "oem"] / median[turbulent, "ols"],
-               "cover_turbulent": held[turbulent, "oem"]}
-    page = """# Output-error maximum likelihood beside least squares and the delta method
+               "cover_turbulent": held[turbulent, "oem"],
+               "turbulent_fem": median[turbulent, "fem"],
+               "fem_ratio": median[turbulent, "fem"] / median[turbulent, "ols"],
+               "cover_fem": held[turbulent, "fem"]}
+    page = """# Output and filter error beside least squares and the delta method
 
 Generated by `python tools/experiments/maximum_likelihood.py --seeds {seeds}`.
 
@@ -178,8 +182,11 @@ What the figures say:
   against least squares' {turbulent_ols:.1%} ({ratio:.2f} of it): least squares regresses
   loads that respond to the air-relative velocity on the inertial one, while output error
   takes the gusts' effect as residual. Its intervals, with no process noise in its model,
-  hold {cover_turbulent:.2f}. The filter-error method (a Kalman filter in the loop, process
-  noise estimated) is not built yet.
+  hold {cover_turbulent:.2f}.
+- Filter error (`--method fem`, `estimator.filter_error`: a steady-state Kalman filter in the
+  loop, a gust state on each of u v w with its process noise estimated, the measured inputs
+  low-passed at 5 Hz) brings the turbulent flights to {turbulent_fem:.1%}, {fem_ratio:.2f} of
+  least squares' error (the issue's bar: a quarter); its intervals hold {cover_fem:.2f}.
 
 ## Real ATTAS records, fAttasAilRud1 and fAttasAilRud2 together
 
@@ -193,9 +200,13 @@ Where output error leaves least squares' interval at the damping derivatives pdo
 rdot_r, it is larger in magnitude: the noise in least squares' regressors p and r biases its
 slopes toward zero (errors in variables), which output error, integrating the model from the
 inputs alone, does not suffer. The third difference, pdot_rudder about 11 % below least
-squares, is not explained here.
-""".format(seeds=args.seeds, simulated=markdown(summary(results)), real=markdown(real),
-           **figures)
+squares, is not explained here. Filter error lands inside {fem_inside} of least squares' ten
+intervals.
+
+Run times are with one BLAS thread (``threadpoolctl``), on the machine the page was generated
+on.
+""".format(seeds=seeds, simulated=markdown(summary(results)), real=markdown(real),
+           **figures, **figures_real)
     DOCS.mkdir(parents=True, exist_ok=True)
     (DOCS / "maximum_likelihood.md").write_text(page)
     print(f"wrote {DOCS / 'maximum_likelihood.md'}")
