@@ -180,18 +180,19 @@ def attas_frame() -> pd.DataFrame:
         "theta": np.deg2rad(channel["THE"]), "psi": np.deg2rad(channel["PSI"])})
 
 
-def test_attas_gyro_biases_and_scales():
-    """The real ATTAS aileron/rudder record (25 Hz, 60 s). What the attitude pins down holds
-    whatever else is estimated: the gyro biases are 0.06, 0.19 and 0.06 deg/s (the same to
-    7 % with only the IMU's biases and scale factors and the air-data biases free) and the
-    roll gyro and bank angle read within 7 % of each other's scale. The sideslip vane's
-    v disagrees by -1.6 m/s: the nose boom is far ahead of the CG and reads the yaw rate
-    times its lever arm and the sidewash, which this model does not correct."""
+def test_attas_inertial_sensors_agree_air_data_do_not():
+    """The real ATTAS aileron/rudder record (25 Hz, 60 s). The accelerometers, gyros and
+    attitude agree; the gyro biases, which the attitude pins down whatever else is estimated,
+    are 0.06, 0.19 and 0.06 deg/s (the same to 7 % with only the IMU's biases and scale
+    factors and the air-data biases free). The velocities from the nose boom's vanes do not
+    agree: v by -1.6 m/s and w by -2.0 m/s at their mean readings (the boom reads the
+    sidewash and upwash ahead of the wing and the rates times its lever arm, which this
+    model does not correct)."""
     check = check_flight(attas_frame()).set_index("sensor")
     biases = check.loc[["p", "q", "r"], "bias"] * DEG
     assert_allclose(biases, [0.058, 0.193, 0.059], rtol=0.15)
-    assert (np.abs(biases) < 0.25).all()
+    assert check.loc[[*"pqr", "ax", "ay", "az", "phi", "theta", "psi"], "ok"].all(), check
     assert check.loc["p", "scale"] == pytest.approx(1.0, abs=0.15)
     assert check.loc["phi", "scale"] == pytest.approx(1.0, abs=0.15)
     assert check.loc["v", "bias"] == pytest.approx(-1.6, abs=0.5)
-    assert not check.loc["v", "ok"]
+    assert not check.loc["v", "ok"] and not check.loc["w", "ok"]

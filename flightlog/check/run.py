@@ -2,7 +2,9 @@
 
 A sensor disagrees with the others (``ok`` false) where one of its errors is both beyond
 ``SIGNIFICANCE`` standard deviations and larger than the tolerance of its kind
-(:data:`TOLERANCE`): real sensors have small biases that the reconstruction finds with
+(:data:`TOLERANCE`; the bias judged as the reading's error at the record's mean reading,
+``b + (k - 1) s``, which a signal near a constant pins down where it hardly tells its bias
+from its scale factor): real sensors have small biases that the reconstruction finds with
 great confidence and that the estimators absorb (their bias terms); what must stop an
 analysis is an error of the size of a mislabelled unit, a reversed axis, a bias that
 tilts gravity by a degree or a sensor a sample late.
@@ -35,6 +37,10 @@ SIGNIFICANCE = 3.0
 #: Errors a sensor may have and still agree: bias per unit [SI], scale factor [-], shift [s].
 TOLERANCE = {"m/s^2": 0.02, "rad/s": 0.005, "rad": 0.01, "m/s": 0.2, "scale": 0.02,
              "shift": 0.02}
+#: A scale factor or shift whose std exceeds this fraction of its tolerance is not judged:
+#: the data hardly see it (the shift of an ``ax`` that barely moves), and what they see of it
+#: is the model's error along the weak direction more than the sensor's. [-]
+RESOLVED = 0.5
 #: The rate the kinematics are integrated at, at most (faster tables are decimated). [Hz]
 RATE = 50.0
 #: Spans integrated from their own initial state (:func:`estimator.reconstruct_flight_path`).
@@ -110,9 +116,10 @@ def check_flight(table: pa.Table | pd.DataFrame, *, gravity: float = STANDARD_GR
     except ConvergenceError as exc:
         raise EstimationError(str(exc)) from exc
     rows = []
+    means = dict(zip(columns, values.mean(axis=0), strict=True))
     for error in result.sensor_errors():
         unit = schema.CANONICAL[error.sensor].unit
-        ok, note = _judge(error, unit)
+        ok, note = _judge(error, unit, _offset(result, error, means[error.sensor]))
         rows.append({"sensor": error.sensor, "bias": error.bias, "bias_std": error.bias_std,
                      "scale": error.scale, "scale_std": error.scale_std, "shift": error.shift,
                      "shift_std": error.shift_std, "unit": unit, "ok": ok, "note": note})
@@ -129,10 +136,26 @@ def _unit(table, column: str) -> str:
     return table.attrs.get("units", {}).get(column, "")
 
 
-def _judge(error, unit: str) -> tuple[bool, str]:
-    """Whether the sensor agrees, and what it shows."""
+def _offset(result, error, mean: float) -> tuple[float, float]:
+    """The reading's error at the record's mean reading, ``b + (k - 1) s``, and its std: a
+    signal that stays near a constant (``az`` near ``-g``) has a bias and a scale factor
+    that the data tell apart only by its excursions, their sum well."""
+    index = {p: j for j, p in enumerate(result.parameters)}
+    weights = np.zeros(len(result.parameters))
+    if (error.sensor, "bias") in index:
+        weights[index[error.sensor, "bias"]] = 1.0
+    if (error.sensor, "scale") in index:
+        weights[index[error.sensor, "scale"]] = mean / error.scale  # s = (z - b) / k ~ z / k
+    value = error.bias + (error.scale - 1.0) * mean / error.scale
+    return value, float(np.sqrt(max(weights @ result.covariance @ weights, 0.0)))
+
+
+def _judge(error, unit: str, offset: tuple[float, float]) -> tuple[bool, str]:
+    """Whether the sensor agrees, and what it shows: the bias judged at the mean reading
+    (:func:`_offset`), the scale factor and the shift each on their own."""
     notes, ok = [], True
-    numbers = (("bias", error.bias, error.bias_std, 0.0, TOLERANCE[unit], unit),
+    bias_std = offset[1] if np.isfinite(error.bias_std) else np.nan
+    numbers = (("bias", offset[0], bias_std, 0.0, TOLERANCE[unit], unit),
                ("scale", error.scale, error.scale_std, 1.0, TOLERANCE["scale"], "-"),
                ("shift", error.shift, error.shift_std, 0.0, TOLERANCE["shift"], "s"))
     for kind, value, std, nominal, tolerance, what in numbers:
@@ -140,8 +163,16 @@ def _judge(error, unit: str) -> tuple[bool, str]:
             continue
         off = abs(value - nominal)
         if off > SIGNIFICANCE * std and off > tolerance:
+            label = "error at the mean reading" if kind == "bias" else kind
+            unit_text = "" if what == "-" else f" {what}"
+            relative = std / abs(value) if kind == "scale" else std  # 57.3 +- 0.03 is seen
+            if kind != "bias" and relative > RESOLVED * tolerance:
+                notes.append(f"{label} {value:.4g}{unit_text} not resolved (std "
+                             f"{std:.2g}{unit_text})")
+                continue
             ok = False
-            notes.append(f"{kind} {value:.4g} {what} ({off / std:.0f} std from {nominal:g})")
+            notes.append(f"{label} {value:.4g}{unit_text} ({off / std:.0f} std from "
+                         f"{nominal:g})")
     if np.isfinite(error.scale_std):
         for factor, reading in ((180.0 / np.pi, "in deg labelled rad"),
                                 (np.pi / 180.0, "in rad labelled deg"), (-1.0, "reversed")):
