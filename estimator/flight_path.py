@@ -14,19 +14,20 @@ in body axes [1, sec. 10.2; 2, sec. 10.2]:
     \\dot\\theta = q \\cos\\phi - r \\sin\\phi, \\qquad
     \\dot\\psi = (q \\sin\\phi + r \\cos\\phi) / \\cos\\theta,
 
-integrated (fourth-order Runge-Kutta, inputs linear between samples) and compared with the
-measured velocities and attitude. (The velocity equations hold as well for the velocity
-through the air in a steady wind.) Every sensor ``s``, input or output, measures
+integrated (in the earth frame, :func:`integrate_kinematics`) span by span, each span from its
+own initial state, and compared with the measured velocities and attitude. (The velocity
+equations hold as well for the velocity through the air in a steady wind.) Every sensor
+``s``, input or output, measures
 
 .. math:: z_s(t) = k_s \\, s(t - \\tau_s) + b_s
 
 with bias ``b_s`` [SI], scale factor ``k_s`` [-] and time shift ``tau_s`` [s]; an input is
-corrected to ``s(t) = (z_s(t + tau_s) - b_s) / k_s`` (internally its gain ``1 / k_s``, so
-that a reversed sign is reached without passing a singularity). A common shift of all
-sensors only moves the time origin: one sensor, the ``reference``, keeps ``tau = 0``, and
-:meth:`FlightPathResult.sensor_errors` gives each shift relative to the median of them all
-(a sensor late against the others, not against an arbitrary one). The bias of the heading
-is the initial heading's and is not a parameter.
+corrected to ``s(t) = (z_s(t + tau_s) - b_s) / k_s`` (internally its gain ``1 / k_s`` and
+offset ``b_s / k_s``, so that a reversed sign is reached without passing a singularity).
+A common shift of all sensors only moves the time origin: one sensor, the ``reference``,
+keeps ``tau = 0``, and :meth:`FlightPathResult.sensor_errors` gives each shift relative to
+the median of them all (a sensor late against the others, not against an arbitrary one).
+The bias of the heading is the initial heading's and is not a parameter.
 
 The parameters and the initial state maximise the likelihood of the measured outputs with
 R estimated by relaxation, Levenberg-Marquardt steps with step control and the Cramér-Rao
@@ -41,7 +42,10 @@ Some errors are near the same in the data: on a flight near the level an attitud
 tilts gravity as an accelerometer bias does (``b_ax ~ -g d_theta``, ``b_ay ~ g d_phi``), and
 a scale factor of a signal that stays near a constant (``az`` near ``-g``, ``u`` near the
 speed) is told from its bias only by the manoeuvres' excursions. Their bounds say so, and
-:attr:`FlightPathResult.correlated` names the pairs.
+:attr:`FlightPathResult.correlated` names the pairs. The bounds do not know the noise of the
+accelerometers and gyros, integrated into the states: on a simulated flight with 1 % noise
+on every signal the errors of a clean flight's estimates reach 5 bounds along those weak
+directions (within 3 elsewhere).
 
 References
 ----------
@@ -128,8 +132,8 @@ def integrate_kinematics(x0: np.ndarray, specific_force: np.ndarray, rates: np.n
     sample interval those of the cubic through the four samples around it), and
     the body velocity is ``C^T V``. The cumulative product is a parallel prefix (log2 n
     batched 3x3 products), so that a batch of parameter sets costs a few array operations
-    rather than a Python step per sample (a Runge-Kutta loop over the samples took 0.7 s
-    for 3500 samples; this takes 0.05 s for 41 sets at once); it agrees with the
+    rather than a Python step per sample (over 3500 samples a Runge-Kutta loop took 0.7 s
+    for one set and 0.77 s for 41; this takes 0.003 s and 0.12 s); it agrees with the
     equations' adaptive integration to the inputs' interpolation error
     (``tests/test_check.py``).
 
