@@ -25,7 +25,7 @@ from flightlog.readers.mcap_format import MAGIC
 from flightlog.readers.mcap_reader import read_mcap
 from flightlog.readers.raw import RawRecording
 from flightlog.report import IngestReport
-from flightlog.timebase import GAP_FACTOR, align
+from flightlog.timebase import GAP_FACTOR, align, align_span
 
 _EPOCH_2000_NS = 946_684_800 * 1_000_000_000
 TEXT_TABLES = (".csv", ".tsv", ".txt", ".asc", ".dat", "")  # read as CSV, layout sniffed
@@ -125,6 +125,26 @@ def flight_table(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraf
                       derivative_window, [*(read_warnings or []), *caught])
     for item in caught:  # collected into the report, and passed on as they came
         warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
+    return table
+
+
+def flight_table_rows(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | None,
+                      rate: float, first: int, stop: int, *, gap_factor: float = GAP_FACTOR,
+                      derivative_window: float = DERIVATIVE_WINDOW) -> pa.Table:
+    """Rows ``first`` to ``stop - 1`` of the flight table at ``rate``, from a recording that
+    holds the samples around them (:func:`flightlog.timebase.align_span`): the same columns,
+    units and loads as :func:`flight_table`, for a record that grows. The ingest report in
+    the metadata counts the samples given; its warnings are collected there, not passed on.
+    Angular accelerations derived from the rates are exact from half the differentiator's
+    window after ``first`` to half of it before ``stop``."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FlightLogWarning)
+        try:
+            time, columns, stats = align_span(recording.signals, rate, first, stop, gap_factor)
+        except RecordingError as exc:
+            raise RecordingError(f"{recording.path}: {exc}") from exc
+    table, _ = _build(recording, mapping, aircraft, time, columns, stats, rate,
+                      derivative_window, caught)
     return table
 
 

@@ -305,12 +305,11 @@ def _segment_axis(time: np.ndarray, control: np.ndarray, rate: float, axis: str,
                   floor: float, thresholds: Thresholds) -> tuple[list[dict], np.ndarray]:
     finite = np.isfinite(control)
     filled = np.interp(time, time[finite], control[finite]) if finite.any() else control
-    smooth = median_filter(filled, size=max(3, int(thresholds.smoothing * rate) | 1),
-                           mode="nearest")
+    smooth = running_median(filled, max(3, int(thresholds.smoothing * rate) | 1), "nearest")
     # mirrored at the ends: padding with the last value would make an input that the record
     # cuts off look like the trim
-    reference = median_filter(smooth, size=max(3, int(thresholds.reference_window * rate) | 1),
-                              mode="mirror")
+    reference = running_median(smooth, max(3, int(thresholds.reference_window * rate) | 1),
+                               "mirror")
     noise = 1.4826 * np.median(np.abs(np.diff(filled))) / np.sqrt(2.0)
     departure = np.abs(smooth - reference)
     # in the control's own unit: its noise, its range in the record, and a floor in its unit
@@ -364,6 +363,23 @@ def _segment_axis(time: np.ndarray, control: np.ndarray, rate: float, axis: str,
                               f"under the {threshold:.4g} {unit} threshold (a trim shift?)"}
         rows.append(row)
     return rows, in_band
+
+
+def running_median(values: np.ndarray, size: int, mode: str) -> np.ndarray:
+    """``scipy.ndimage.median_filter(values, size, mode=mode)`` of a 1-D array, ``mode``
+    ``"mirror"`` or ``"nearest"``.
+
+    scipy takes its fast one-dimensional path only for an array at least half the window
+    long; a shorter one (the first 20 s of a record a live session segments, against the
+    40 s trim reference) takes its general path, 0.4 s for 4 000 samples. Extended by the
+    same rule first (:func:`numpy.pad`), the array takes the fast path, with the same
+    medians (``tests/test_live.py`` checks both agree).
+    """
+    half = (size - 1) // 2
+    if values.size >= half:
+        return median_filter(values, size=size, mode=mode)
+    padded = np.pad(values, half, mode={"mirror": "reflect", "nearest": "edge"}[mode])
+    return median_filter(padded, size=size, mode=mode)[half:half + values.size]
 
 
 def _trim_line(time: np.ndarray, smooth: np.ndarray, first: int, last: int):

@@ -134,6 +134,43 @@ def align(
     if not (np.isfinite(rate) and rate > 0):
         raise RecordingError(f"sample rate must be positive, found {rate}")
     grid = uniform_grid(usable, rate)
+    values, stats = _onto(signals, grid, rate, rates, gap_factor)
+    return grid, values, stats
+
+
+def align_span(signals: list[RawSignal], rate: float, first: int, stop: int,
+               gap_factor: float = GAP_FACTOR
+               ) -> tuple[np.ndarray, dict[str, np.ndarray], list[AlignmentStats]]:
+    """Rows ``first`` to ``stop - 1`` of :func:`align`'s time base at ``rate``, from signals
+    holding at least the samples around them: a record that grows is aligned piece by piece.
+
+    The rows equal those :func:`align` gives on the whole record where each signal holds a
+    sample at or before the first row and at or after the last (a row past a signal's last
+    sample is null, as at the end of the record), no signal is faster than ``rate`` (a
+    low-pass runs over the samples given, not the whole record), and the samples given have
+    the median step of the whole signal (gaps are intervals longer than ``gap_factor`` of
+    it). ``stats`` count the samples given.
+
+    Parameters
+    ----------
+    signals : list of RawSignal
+        Signals on their own time stamps, on the record's relative time. [s]
+    rate : float
+        The time base's rate. [Hz]
+    first, stop : int
+        Rows of the time base ``k / rate``, ``first <= k < stop``.
+    gap_factor : float
+        A gap is an interval longer than this many median sample periods of the signal.
+    """
+    grid = np.arange(first, stop, dtype=np.float64) / rate
+    rates = {s.name: sample_rate(s.time) for s in signals}
+    values, stats = _onto(signals, grid, rate, rates, gap_factor)
+    return grid, values, stats
+
+
+def _onto(signals: list[RawSignal], grid: np.ndarray, rate: float, rates: dict[str, float],
+          gap_factor: float) -> tuple[dict[str, np.ndarray], list[AlignmentStats]]:
+    """Each signal cleaned, low-passed if faster than ``rate``, interpolated onto ``grid``."""
     values: dict[str, np.ndarray] = {}
     stats = []
     placements: dict[int, _Placement] = {}  # signals of one topic share their time stamps
@@ -155,7 +192,7 @@ def align(
         row.samples_out = int(np.isfinite(values[signal.name]).sum())
         row.nulls = int(grid.size - row.samples_out)
         stats.append(row)
-    return grid, values, stats
+    return values, stats
 
 
 def _clean(signal: RawSignal, row: AlignmentStats) -> tuple[np.ndarray, np.ndarray]:

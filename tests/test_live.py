@@ -16,12 +16,16 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from rerun.chunk import RrdReader
+from scipy.ndimage import median_filter
 
 from flightlog import read_flight
+from flightlog.aircraft import load_aircraft
+from flightlog.channel_map import load_channel_map
 from flightlog.estimation import estimate_per_segment
 from flightlog.live.follow import McapFollower
+from flightlog.live.session import FINAL_MARGIN, FIRST_MARGIN, LiveSession
 from flightlog.mcap_writer import write_mcap
-from flightlog.segmentation import segment
+from flightlog.segmentation import running_median, segment
 from flightlog.sim.flights import AMPLITUDE, fly
 from flightlog.sim.inputs import Manoeuvre
 
@@ -102,9 +106,13 @@ def test_watch_estimates_each_manoeuvre_of_a_flight_being_written(tmp_path):
         watch.kill()  # on a failure above, not left following the file
     assert watch.returncode == 0, err
     rows = pd.read_csv(log)
-    per_manoeuvre = rows[rows["method"] != "recursive"].copy()
-    per_manoeuvre["input"] = per_manoeuvre["segment"].str.split("@").str[0]
-    assert sorted(per_manoeuvre["input"].unique()) == ["3211:theta1c", "3211:theta1s"]
+    made = rows[rows["method"] != "recursive"].copy()
+    made["input"] = made["segment"].str.split("@").str[0]
+    assert sorted(made["input"].unique()) == ["3211:theta1c", "3211:theta1s"]
+    # the record passed each window by more than a second in one write: one estimate each
+    assert made.groupby(["segment", "method", "stage"]).size().eq(60).all()
+    assert set(made["stage"]) == {"final"}
+    per_manoeuvre = made[made["stage"] == "final"]
     assert per_manoeuvre.groupby(["segment", "method"]).size().tolist() == [60] * 4
     # as the offline estimate of the finished file, each segment alone
     table = read_flight(path, tmp_path / "offline.map.toml")
@@ -116,10 +124,123 @@ def test_watch_estimates_each_manoeuvre_of_a_flight_being_written(tmp_path):
     assert len(both) == 240
     inside = (both["value_live"] - both["value"]).abs() <= 2 * both["std"]
     assert inside.all(), both.loc[~inside, ["segment", "derivative", "method"]]
-    assert "3211:theta1c" not in per_manoeuvre["input"].iloc[:120].tolist()  # theta1s first
+    assert "3211:theta1c" not in made["input"].iloc[:120].tolist()  # theta1s first
     assert rrd.exists() and not rrd.with_name(".live.rrd.part").exists()
     entities = {str(e) for e in RrdReader(rrd).stream().collect().schema().entity_paths()}
     assert "/signals/states/q" in entities
     assert "/derivatives/M/M_q/rbfn" in entities and "/derivatives/M/M_q/ols" in entities
 
 
+def test_running_median_equals_scipys_on_records_shorter_than_its_window():
+    rng = np.random.default_rng(4)
+    for size, mode in [(8001, "mirror"), (8000, "mirror"), (17, "nearest"), (8001, "nearest")]:
+        for n in (1, 2, 5, 399, 3999, 4000, 4001, 20000):
+            values = rng.normal(size=n).cumsum()
+            np.testing.assert_array_equal(running_median(values, size, mode),
+                                          median_filter(values, size=size, mode=mode))
+
+
+def long_flight() -> pd.DataFrame:
+    """110 s: five 3211s 20 s apart, longer than the segmenter's trailing window."""
+    manoeuvres = [Manoeuvre(control, "3211", start, AMPLITUDE[control], pulse_width=0.5,
+                            ramp_time=0.1)
+                  for control, start in zip(("theta1s", "theta1c") * 3,
+                                            (5.0, 25.5, 45.0, 65.5, 85.0), strict=False)]
+    frame, _ = fly(manoeuvres, 110.0, model="helisim", speed=41.2, noise=0.01, seed=5)
+    return frame
+
+
+class Collected:
+    """A sink that keeps every estimate."""
+
+    def __init__(self) -> None:
+        self.made = []
+
+    def estimated(self, estimate) -> None:
+        self.made.append(estimate)
+
+
+@pytest.fixture(scope="module")
+def watched_long_flight(tmp_path_factory):
+    """The long flight written in 0.1 s pieces, a session stepped after each; the table
+    before the end, the session, its estimates and the finished file."""
+    folder = tmp_path_factory.mktemp("long")
+    frame = long_flight()
+    signals = {name: frame[name].to_numpy() for name in frame.columns if name != "time"}
+    whole = folder / "whole.mcap"
+    map_path = write_mcap(frame["time"].to_numpy(), signals, whole, pace=1e6)
+    data = whole.read_bytes()
+    path, sink = folder / "live.mcap", Collected()
+    session = LiveSession(path, load_channel_map(map_path), load_aircraft("bo105"),
+                          interval=0.0, sinks=[sink])
+    pieces = 1100
+    with path.open("wb") as stream:
+        for k in range(pieces):
+            stream.write(data[len(data) * k // pieces:len(data) * (k + 1) // pieces])
+            stream.flush()
+            session.step()
+            if k == pieces - 2:
+                before_end = session.live.rows(0)
+    session.step()
+    return before_end, session, sink.made, read_flight(whole, map_path)
+
+
+def test_live_table_grows_to_the_table_ingest_builds(watched_long_flight):
+    before_end, session, _, table = watched_long_flight
+    assert session.live.num_rows == table.num_rows == 22001
+    assert session.table.equals(table)  # at the end: ingest's table, report and all
+    # before the end, row by row as they became final: ingest's rows of the finished file
+    assert before_end.num_rows > 21000
+    assert before_end.schema.names == table.schema.names
+    for name in table.column_names:
+        np.testing.assert_array_equal(
+            before_end.column(name).to_numpy(zero_copy_only=False),
+            table.column(name).to_numpy(zero_copy_only=False)[:before_end.num_rows],
+            err_msg=name)
+
+
+def test_live_segments_are_the_offline_segments(watched_long_flight):
+    _, session, _, table = watched_long_flight
+    offline = segment(table)
+    offline = offline[offline["kind"] == "3211"].reset_index(drop=True)
+    assert len(offline) == 5
+    live = session.segments.reset_index(drop=True)
+    timing = ["kind", "axis", "t_start", "t_end", "analysis_end"]
+    pd.testing.assert_frame_equal(live[timing], offline[timing])
+    # amplitude, pulse widths: measured from the trim line fitted over the record around it,
+    # which ended a second after the window when the manoeuvre was last segmented live
+    measured = ["amplitude", "dt_unit", "f_min", "f_max", "confidence"]
+    pd.testing.assert_frame_equal(live[measured], offline[measured],
+                                  check_exact=False, rtol=2e-3)
+    # the segmenter saw a trailing window, not the whole record, once the record was long
+    assert session._settled > 60.0
+
+
+def test_live_estimates_equal_offline_within_their_intervals(watched_long_flight):
+    _, session, made, table = watched_long_flight
+    offline = segment(table)
+    offline = offline[offline["kind"] == "3211"]
+    expected = estimate_per_segment(table, offline, method="both")
+    expected["label"] = [f"{k}:{a}@{t:.2f}" for k, a, t in
+                         zip(expected["kind"], expected["axis"], expected["t_start"],
+                             strict=True)]
+    by_stage = {}
+    for estimate in made:
+        if estimate.segment != "recursive":
+            by_stage.setdefault(estimate.stage, []).append(
+                estimate.derivatives.assign(label=estimate.segment))
+    assert {stage: len(found) for stage, found in by_stage.items()} == {"first": 5,
+                                                                        "final": 5}
+    # made as soon as the record was past each window's margin, read a tenth of a second of
+    # file at a time in whole chunks of the logger (0.09 s)
+    for stage, margin in (("first", FIRST_MARGIN), ("final", FINAL_MARGIN)):
+        late = [e.record_end - e.analysis_end - margin for e in made if e.stage == stage]
+        assert 0.0 <= min(late) and max(late) < 0.2, (stage, late)
+    # measured: least squares first within 0.36 std of offline, the final within 0.03
+    for stage, methods, tolerance in (("first", 1, 0.5), ("final", 2, 0.1)):
+        live = pd.concat(by_stage[stage]).merge(
+            expected, on=["label", "derivative", "method"], suffixes=("_live", ""))
+        assert len(live) == 5 * 60 * methods
+        off = ((live["value_live"] - live["value"]).abs() / live["std"])[live["identifiable"]]
+        assert off.max() <= tolerance, (stage, live.loc[off.idxmax(), [
+            "label", "derivative", "method"]].tolist(), off.max())

@@ -1,20 +1,33 @@
-"""A live session: the recording followed, its table kept, manoeuvres estimated as they close.
+"""A live session: the recording followed, its table grown, manoeuvres estimated as they close.
 
 Each :meth:`LiveSession.step` reads what the logger appended (:mod:`flightlog.live.follow`),
-decodes it into the mapped signals, and, at most every ``interval`` seconds of wall time,
-rebuilds the flight table from every sample so far (the same alignment, loads and report as
-``flightlog ingest``), segments it, and estimates every manoeuvre whose analysis window has
-closed (the record has passed its ``analysis_end``, or has ended): once per manoeuvre, with the
-RBFN delta method and least squares. Beside them a recursive estimate
-(:class:`estimator.recursive.RecursiveFourier`) takes in every new sample of the table and is
-solved at each rebuild. Events go to the sinks given (:mod:`flightlog.live.sinks`).
+decodes it into the mapped signals and appends the rows of the flight table that became final
+(:mod:`flightlog.live.table`: the alignment and loads of ``flightlog ingest``, on the new
+samples only). The segmenter (:func:`flightlog.segmentation.segment`) runs on a trailing
+window of the table, from ``LOOKBACK`` before the earliest moment that may still belong to a
+manoeuvre not yet estimated: every ``interval`` seconds of wall time, and at once when the
+record reaches the moment a known manoeuvre's analysis window closes. Its cost is that of
+the window, not of the record. A manoeuvre is estimated
+(:func:`flightlog.estimation.estimate_flight` on its rows and ``LEAD`` before them) twice: a
+**first** estimate by least squares (with ``method="both"``; else by the method asked) once
+the record is ``FIRST_MARGIN`` past its ``analysis_end``, and the **final** one, by the
+method asked (RBFN delta method and least squares), at ``FINAL_MARGIN`` past it, when the
+fit's zero-phase low-pass sees the samples after the window that the offline estimate of the
+finished file sees. Measured on a simulated flight (``tests/test_live.py``): the first least
+squares within 0.36 of its standard deviation of the offline estimate, the final estimates
+within 0.03; a network fitted at ``FIRST_MARGIN`` would be outside its interval for 12 of 132
+derivatives (8 standard deviations at most), which is why the first estimate is least
+squares. The fits run in a worker thread, so that reading goes on while a network is
+fitted. Beside them a recursive estimate (:class:`estimator.recursive.
+RecursiveFourier`) takes in every new row and is solved every ``interval``. Events go to the
+sinks given (:mod:`flightlog.live.sinks`).
 """
 
 from __future__ import annotations
 
 import time as clock
-import warnings
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -26,16 +39,17 @@ import pyarrow as pa
 from estimator.recursive import RecursiveFourier
 from flightlog.aircraft import Aircraft
 from flightlog.channel_map import ChannelMap, parse_field_path
-from flightlog.errors import ChannelMapError, FlightLogError, FlightLogWarning
+from flightlog.errors import ChannelMapError, FlightLogError
 from flightlog.estimation import (
     DEFAULT_OUTPUTS,
     LOWPASS,
+    TRIM_WINDOW,
     default_inputs,
     derivative_rows,
     estimate_flight,
 )
-from flightlog.ingest import flight_table
 from flightlog.live.follow import McapFollower
+from flightlog.live.table import LiveTable, TopicBlocks
 from flightlog.readers import attitude
 from flightlog.readers.mcap_fast import columns_decoder
 from flightlog.readers.mcap_reader import (
@@ -43,12 +57,25 @@ from flightlog.readers.mcap_reader import (
     decoder_factories,
     decoder_for,
     message_time_ns,
-    recording_from_samples,
 )
 from flightlog.readers.payload_columns import NotFast, PayloadColumns
+from flightlog.segmentation import COLUMNS as SEGMENT_COLUMNS
+from flightlog.segmentation import Thresholds, segment
 
-#: A manoeuvre's window is closed once the record is this far past its analysis end. [s]
-CLOSING_MARGIN = 0.2
+#: The first estimate of a manoeuvre: once the record is this far past its analysis end. [s]
+FIRST_MARGIN = 0.1
+#: The final estimate: this far past it, the fit's low-pass (2 Hz, run forward and back) no
+#: longer sees the end of the record, and the estimate is that of the finished file. [s]
+FINAL_MARGIN = 1.0
+#: Record before each manoeuvre in its fit: the trim before it and the low-pass's settling. [s]
+LEAD = 5.0
+#: Record ahead of the earliest moment still open that the segmenter sees: its running
+#: median reference (``Thresholds.reference_window``) is then what it is on the whole record.
+LOOKBACK = Thresholds().reference_window
+#: Without an input under way, the record older than this is decided. [s]
+OPEN_SPAN = 15.0
+#: Two detections of one input on one axis start less than this apart. [s]
+SAME_INPUT = 0.5
 RECURSIVE = "recursive"
 
 
@@ -59,35 +86,25 @@ class Estimated:
     segment: str
     analysis_end: float  # [s] of record time
     derivatives: pd.DataFrame
+    stage: str = "final"  # "first", "final" or "running" (the recursive estimate)
+    record_end: float = float("nan")  # [s] of record time the estimate was made with
     emitted_at: datetime = field(default_factory=lambda: datetime.now(UTC))
 
 
-class _Samples:
-    """The samples of one topic so far: blocks appended, joined when asked for."""
+@dataclass
+class Manoeuvre:
+    """A manoeuvre the segmenter found: its latest row, and where its estimates stand."""
 
-    def __init__(self, specs: list) -> None:
-        self.specs = specs
-        self.paths = [parse_field_path(spec.field or "") for spec in specs]
-        self._time: list[np.ndarray] = []
-        self._values: list[list[np.ndarray]] = [[] for _ in specs]
+    label: str
+    row: dict
+    first: Future | Estimated | None = None
+    final: Future | Estimated | None = None
 
-    def extend(self, time_ns: np.ndarray, values: list[np.ndarray]) -> None:
-        self._time.append(np.asarray(time_ns, dtype=np.int64))
-        for column, block in zip(self._values, values, strict=True):
-            column.append(np.asarray(block, dtype=np.float64))
-
-    @property
-    def time_ns(self) -> np.ndarray:
-        if len(self._time) != 1:
-            self._time = [np.concatenate(self._time) if self._time else np.empty(0, np.int64)]
-        return self._time[0]
-
-    @property
-    def values(self) -> list[np.ndarray]:
-        for index, column in enumerate(self._values):
-            if len(column) != 1:
-                self._values[index] = [np.concatenate(column) if column else np.empty(0)]
-        return [column[0] for column in self._values]
+    def closes(self, margin: float, settle_time: float) -> float:
+        """Record time at which the analysis window is ``margin`` behind the record. [s]"""
+        limited = self.row["analysis_end"] >= self.row["record_end"]  # cut by the record
+        end = self.row["t_end"] + settle_time if limited else self.row["analysis_end"]
+        return end + margin
 
 
 class LiveSession:
@@ -104,10 +121,12 @@ class LiveSession:
     method : {"rbfn", "ols", "both"}
         Per manoeuvre.
     interval : float
-        Wall time between rebuilds of the table. [s]
+        Wall time between runs of the segmenter, solves of the recursive estimate and sends
+        to the sinks. [s]
     sinks : list
         Objects with ``estimated(Estimated)``, called with every estimate, and optionally
-        ``table(table, segments)``, called at each rebuild (:mod:`flightlog.live.sinks`).
+        ``flight_rows(table, segments)``, called with the rows added since the last call and the
+        manoeuvres found (:mod:`flightlog.live.sinks`).
     """
 
     def __init__(self, path: str | Path, mapping: ChannelMap, aircraft: Aircraft | None, *,
@@ -119,8 +138,9 @@ class LiveSession:
         self.mapping = mapping
         self._components, self._quaternions = attitude.components(mapping)
         self.follower = McapFollower(path)
-        self.topics = {topic: _Samples(self._components.for_topic(topic))
+        self.topics = {topic: TopicBlocks(self._components.for_topic(topic))
                        for topic in self._components.topics()}
+        self.live = LiveTable(self.path, mapping, aircraft, rate, self._quaternions)
         self._time_path = (parse_field_path(mapping.time.source) if mapping.time.is_field
                            else None)
         self._factories = decoder_factories()
@@ -130,13 +150,18 @@ class LiveSession:
         self.kinds, self.method, self.interval = kinds, method, interval
         self.options = {"lowpass": lowpass, "seed": seed}
         self.sinks = sinks or []
-        self.reported: dict[str, Estimated] = {}
-        self.table: pa.Table | None = None
-        self.segments = pd.DataFrame()
+        self.thresholds = Thresholds()
+        self.manoeuvres: list[Manoeuvre] = []
+        self.failed: dict[str, str] = {}  # manoeuvres whose fit failed, with why
+        self._table: pa.Table | None = None
+        self._settled = 0.0  # [s] before it, every input is estimated or not one to estimate
+        self._due = float("inf")  # [s] of record at which a window closes
+        self._fits = ThreadPoolExecutor(max_workers=1, thread_name_prefix="live-fit")
         self._recursive: RecursiveFourier | None = None
         self._recursive_rows = 0
-        self._rebuilt = float("-inf")
-        self._ended = False
+        self._sent_rows = 0
+        self._segmented = self._solved = float("-inf")
+        self._ended = self._closed = False
 
     @property
     def finished(self) -> bool:
@@ -148,8 +173,33 @@ class LiveSession:
         the last estimates, of every manoeuvre found, on the whole record."""
         self._ended = True
 
+    @property
+    def reported(self) -> dict[str, Estimated]:
+        """The latest estimate of each manoeuvre estimated so far, by label."""
+        latest = {}
+        for manoeuvre in self.manoeuvres:
+            for made in (manoeuvre.final, manoeuvre.first):
+                if isinstance(made, Estimated):
+                    latest[manoeuvre.label] = made
+                    break
+        return latest
+
+    @property
+    def segments(self) -> pd.DataFrame:
+        """The manoeuvres found, one row each as last segmented."""
+        return pd.DataFrame([m.row for m in self.manoeuvres], columns=SEGMENT_COLUMNS)
+
+    @property
+    def table(self) -> pa.Table | None:
+        """The flight table: at the end, that of the whole record as ``ingest`` builds it;
+        before, the final rows so far."""
+        if self._table is not None:
+            return self._table
+        return self.live.rows(0) if self.live.started else None
+
     def step(self) -> int:
-        """Read what was appended; rebuild and estimate when due. Return messages read."""
+        """Read what was appended; grow the table, segment and estimate when due. Return
+        the number of messages read."""
         messages = self.follower.read()
         by_channel: dict[int, list] = {}
         for _, channel, message in messages:
@@ -158,11 +208,22 @@ class LiveSession:
                 by_channel.setdefault(channel.id, []).append(message)
         for channel_id, batch in by_channel.items():
             self._decode(self.follower.channels[channel_id], batch)
-        due = clock.monotonic() - self._rebuilt >= self.interval
-        if (messages and due) or (self.finished and self._rebuilt != float("inf")):
-            self._rebuild()
-            if self.finished:
-                self._rebuilt = float("inf")  # the last rebuild, with the whole record
+        if self._closed:
+            return len(messages)
+        last = self.finished
+        added = self.live.extend(self.topics, self.counts, finished=last) if (
+            messages or last) else 0
+        now = clock.monotonic()
+        if added and now - self._segmented >= self.interval or (
+                self.live.end_time >= self._due) or last:
+            self._segment()
+        self._emit_done()
+        if self.live.started and (now - self._solved >= self.interval or last):
+            self._solved = now
+            self._send_rows()
+            self._update_recursive()
+        if last:
+            self._close()
         return len(messages)
 
     def _decode(self, channel, batch: list) -> None:
@@ -205,52 +266,136 @@ class LiveSession:
         topic.extend(np.asarray(samples.time_ns, dtype=np.int64),
                      [np.asarray(v, dtype=np.float64) for v in samples.values])
 
-    def _rebuild(self) -> None:
-        if not all(samples.time_ns.size for samples in self.topics.values()):
-            return  # a mapped topic has no message yet
-        self._rebuilt = clock.monotonic()
-        recording = recording_from_samples(self.path, self.topics, self.counts, [],
-                                           self._quaternions)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", FlightLogWarning)  # they are in the report
-            self.table = flight_table(recording, self.mapping, self.aircraft, self.rate)
-        from flightlog.segmentation import segment
-
+    def _segment(self) -> None:
+        """Segment the trailing window; start the estimates of the windows that closed."""
+        self._segmented = clock.monotonic()
+        if not self.live.started:
+            return
+        first = self.live.row_at(max(self._settled - LOOKBACK, 0.0))
+        window = self.live.rows(first)
         try:
-            self.segments = segment(self.table)
+            found = segment(window, self.thresholds, explain=True)
         except FlightLogError:
             return  # too short to segment yet
+        end = self.live.end_time
+        start = first / self.live.rate
+        # an input the record cuts off may yet end a manoeuvre's window before its settle time
+        cut = found[(found["kind"] == "rejected")
+                    & (found["t_end"] >= end - 2.0 / self.live.rate)]
+        open_from = [float(t) for t in cut["t_start"]]
+        chosen = found[found["kind"].astype(str).isin(self.kinds)]
+        last = self.finished
+        reliable = start + LOOKBACK / 2 if first else float("-inf")
+        seen = []
+        for row in chosen.to_dict("records"):
+            if row["t_start"] < reliable:
+                continue  # too near the window's start to be as on the whole record
+            manoeuvre = self._manoeuvre(row | {"record_end": end})
+            seen.append(manoeuvre)
+            if manoeuvre.final is not None:
+                continue  # estimated for good (or its fit failed)
+            blocked = any(row["t_end"] < t < row["analysis_end"] + FINAL_MARGIN
+                          for t in open_from)
+            settle = self.thresholds.settle_time
+            if last or (not blocked and end >= manoeuvre.closes(FINAL_MARGIN, settle)):
+                manoeuvre.final = self._fit(manoeuvre, "final")
+            elif manoeuvre.first is None and not blocked and end >= manoeuvre.closes(
+                    FIRST_MARGIN, settle):
+                manoeuvre.first = self._fit(manoeuvre, "first")
+        for manoeuvre in list(self.manoeuvres):
+            if manoeuvre.final is None and manoeuvre not in seen and \
+                    manoeuvre.row["t_start"] >= reliable:
+                # more of the record made it another input (a step became a 3211) or none
+                if manoeuvre.first is None:
+                    self.manoeuvres.remove(manoeuvre)
+                else:
+                    manoeuvre.final = False
+                    self.failed[manoeuvre.label] = "no longer found by the segmenter"
+        pending = [m for m in self.manoeuvres if m.final is None]
+        settle = self.thresholds.settle_time
+        closing = [m.closes(FIRST_MARGIN if m.first is None else FINAL_MARGIN, settle)
+                   for m in pending]
+        # a window held open by an input under way is looked at again at the next interval
+        self._due = min([t for t in closing if t > end], default=float("inf"))
+        still_open = [m.row["t_start"] for m in pending] + open_from + [end - OPEN_SPAN]
+        self._settled = max(self._settled, min(still_open))
+
+    def _manoeuvre(self, row: dict) -> Manoeuvre:
+        """The known manoeuvre ``row`` is a detection of (its row updated), or a new one."""
+        for manoeuvre in self.manoeuvres:
+            if (manoeuvre.row["kind"], manoeuvre.row["axis"]) == (row["kind"], row["axis"]) \
+                    and abs(manoeuvre.row["t_start"] - row["t_start"]) < SAME_INPUT:
+                manoeuvre.row = row
+                return manoeuvre
+        manoeuvre = Manoeuvre(f"{row['kind']}:{row['axis']}@{row['t_start']:.2f}", row)
+        self.manoeuvres.append(manoeuvre)
+        return manoeuvre
+
+    def _fit(self, manoeuvre: Manoeuvre, stage: str) -> Future:
+        """Start the estimate of ``manoeuvre`` on the rows so far (in the worker thread)."""
+        row = {k: v for k, v in manoeuvre.row.items() if k in SEGMENT_COLUMNS}
+        rows = self.live.rows(self.live.row_at(row["t_start"] - max(LEAD, TRIM_WINDOW)))
+        one = pd.DataFrame([row], columns=SEGMENT_COLUMNS)
+        end = self.live.end_time
+
+        # least squares first: a fit in 0.1 s that is the offline one within its interval
+        # while the record ends just past the window; the network's fit takes about a
+        # second and moves with the end of the record (module docstring)
+        method = "ols" if stage == "first" and self.method == "both" else self.method
+
+        def estimate() -> Estimated:
+            derivatives = estimate_flight(rows, segments=one, method=method,
+                                          **self.options).derivatives
+            return Estimated(manoeuvre.label, float(row["analysis_end"]), derivatives,
+                             stage, end)
+
+        return self._fits.submit(estimate)
+
+    def _emit_done(self, wait: bool = False) -> None:
+        """Emit the estimates whose fits have finished (all of them, with ``wait``)."""
+        for manoeuvre in self.manoeuvres:
+            for stage in ("first", "final"):
+                job = getattr(manoeuvre, stage)
+                if not isinstance(job, Future) or not (wait or job.done()):
+                    continue
+                try:
+                    made = job.result()
+                except FlightLogError as exc:
+                    self.failed[manoeuvre.label] = str(exc)
+                    setattr(manoeuvre, stage, False)
+                    continue
+                made.emitted_at = datetime.now(UTC)
+                setattr(manoeuvre, stage, made)
+                self._emit(made)
+
+    def _close(self) -> None:
+        """The end: the last fits awaited and emitted, the table of the whole record built."""
+        self._emit_done(wait=True)
+        self._fits.shutdown()
+        if self.live.started:
+            self._table = self.live.finish(self.topics, self.counts)
+        self._closed = True
+
+    def _send_rows(self) -> None:
+        fresh = self.live.rows(self._sent_rows)
+        self._sent_rows += fresh.num_rows
         for sink in self.sinks:
-            if hasattr(sink, "table"):
-                sink.table(self.table, self.segments)
-        self._update_recursive()
-        end = float(self.table.column("time")[-1].as_py())
-        chosen = self.segments[self.segments["kind"].astype(str).isin(self.kinds)]
-        for row in chosen.itertuples():
-            label = f"{row.kind}:{row.axis}@{row.t_start:.2f}"
-            closed = row.analysis_end + CLOSING_MARGIN <= end or self.finished
-            if label in self.reported or not closed:
-                continue
-            rows = estimate_flight(self.table, segments=chosen[chosen.index == row.Index],
-                                   method=self.method, **self.options).derivatives
-            self._emit(Estimated(label, float(row.analysis_end), rows))
-            self.reported[label] = self._last
+            if hasattr(sink, "flight_rows"):
+                sink.flight_rows(fresh, self.segments)
 
     def _update_recursive(self) -> None:
-        inputs = [c for c in default_inputs(self.table) if c in self.table.column_names]
-        outputs = [c for c in DEFAULT_OUTPUTS if c in self.table.column_names]
+        names = self.live.schema.names
+        inputs = [c for c in default_inputs(self.live.rows(0, 0)) if c in names]
+        outputs = [c for c in DEFAULT_OUTPUTS if c in names]
         if not inputs or not outputs:
             return
         if self._recursive is None:
             self._recursive = RecursiveFourier(len(inputs), len(outputs))
-            self._recursive_names = (inputs, outputs)
-        first = self._recursive_rows
-        fresh = self.table.slice(first)  # the rows not yet taken in
-        self._recursive_rows = self.table.num_rows
-        columns = lambda names: np.column_stack(  # noqa: E731
-            [fresh.column(n).to_numpy(zero_copy_only=False) for n in names])
-        self._recursive.update(fresh.column("time").to_numpy(), columns(inputs),
-                               columns(outputs))
+        fresh = self.live.values(self._recursive_rows)
+        self._recursive_rows += len(fresh)
+        index = [names.index(n) for n in inputs], [names.index(n) for n in outputs]
+        self._recursive.update(fresh[:, names.index("time")], fresh[:, index[0]],
+                               fresh[:, index[1]])
         try:
             with np.errstate(invalid="ignore"):
                 theta, std = self._recursive.solve()
@@ -258,11 +403,10 @@ class LiveSession:
             return  # not excited enough yet
         if not np.isfinite(std).all():
             return  # nor here: the inputs do not yet separate
-        self._emit(Estimated(RECURSIVE, float(self.table.column("time")[-1].as_py()),
-                             derivative_rows(self.table, inputs, outputs, theta, std,
-                                             RECURSIVE)))
+        end = self.live.end_time
+        self._emit(Estimated(RECURSIVE, end, derivative_rows(
+            self.live.rows(0, 0), inputs, outputs, theta, std, RECURSIVE), "running", end))
 
     def _emit(self, estimated: Estimated) -> None:
-        self._last = estimated
         for sink in self.sinks:
             sink.estimated(estimated)

@@ -1,7 +1,10 @@
 """Where a live session's findings go: a CSV log appended as they come, and a Rerun stream.
 
 The CSV (``--log-derivatives``) has the columns of ``flightlog estimate`` plus ``segment``
-(``KIND:AXIS@T_START``, or ``recursive``), ``analysis_end`` (record time, s) and ``emitted_at``
+(``KIND:AXIS@T_START``, or ``recursive``), ``analysis_end`` (record time, s), ``stage``
+(``first``, ``final``: a manoeuvre's estimate as soon as its window closes and the one that
+equals the offline estimate a second of record later; ``running`` for the recursive
+estimate), ``record_end`` (the record time the estimate was made at, s) and ``emitted_at``
 (wall-clock UTC, ISO 8601); each estimate's rows are written and flushed at once. The Rerun
 stream uses the entity paths and the layout of ``flightlog review``
 (:mod:`flightlog.review.paths`, :func:`flightlog.review.layout.blueprint`), so that a live
@@ -27,7 +30,7 @@ from flightlog.review import paths
 from flightlog.review.layout import Contents, blueprint
 from flightlog.review.series import FLIGHT_TIME, Timebase, as_float_array, send_scalars
 
-LOG_COLUMNS = [*COLUMNS, "segment", "analysis_end", "emitted_at"]
+LOG_COLUMNS = [*COLUMNS, "segment", "analysis_end", "stage", "record_end", "emitted_at"]
 
 
 class DerivativeLog:
@@ -46,7 +49,8 @@ class DerivativeLog:
         for row in estimate.derivatives.to_dict("records"):
             self._writer.writerow({**row, "segment": estimate.segment,
                                    "analysis_end": estimate.analysis_end,
-                                   "emitted_at": stamp})
+                                   "stage": estimate.stage,
+                                   "record_end": estimate.record_end, "emitted_at": stamp})
         self._file.flush()
         self.rows += len(estimate.derivatives)
 
@@ -59,17 +63,16 @@ class RerunStream:
 
     def __init__(self, recording: rr.RecordingStream) -> None:
         self.recording = recording
-        self._sent_rows = 0
         self._segments: set[str] = set()
         self._derivatives: dict[str, list[str]] = {}
         self._layout: tuple | None = None
 
-    def table(self, table: pa.Table, segments) -> None:
-        """Send the rows that arrived since the last call, and the new segments."""
+    def flight_rows(self, fresh: pa.Table, segments) -> None:
+        """Send the rows of the flight table added since the last call, and the new
+        segments."""
+        table = fresh
         start = schema.table_metadata(table).get(schema.META_START_TIME) or {}
         timebase = Timebase(start.get("unix_ns"))
-        fresh = table.slice(self._sent_rows)
-        self._sent_rows = table.num_rows
         controls = controls_of(table)
         if fresh.num_rows:
             indexes = timebase.columns(fresh.column("time").to_numpy())
