@@ -128,24 +128,32 @@ def flight_table(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraf
     return table
 
 
-def flight_table_rows(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | None,
-                      rate: float, first: int, stop: int, *, gap_factor: float = GAP_FACTOR,
-                      derivative_window: float = DERIVATIVE_WINDOW) -> pa.Table:
-    """Rows ``first`` to ``stop - 1`` of the flight table at ``rate``, from a recording that
-    holds the samples around them (:func:`flightlog.timebase.align_span`): the same columns,
-    units and loads as :func:`flight_table`, for a record that grows. The ingest report in
-    the metadata counts the samples given; its warnings are collected there, not passed on.
-    Angular accelerations derived from the rates are exact from half the differentiator's
-    window after ``first`` to half of it before ``stop``."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", FlightLogWarning)
+def flight_rows(recording: RawRecording, aircraft: Aircraft | None, rate: float, first: int,
+                stop: int, *, gap_factor: float = GAP_FACTOR,
+                derivative_window: float = DERIVATIVE_WINDOW
+                ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Rows ``first`` to ``stop - 1`` of the flight table at ``rate`` as arrays, from a
+    recording that holds the samples around them (:func:`flightlog.timebase.align_span`):
+    the columns of :func:`flight_table`, loads included, for a record that grows; no table
+    and no report (its warnings are dropped). Angular accelerations derived from the rates
+    are exact from half the differentiator's window after ``first`` to half of it before
+    ``stop``.
+
+    Returns
+    -------
+    time : numpy.ndarray
+        The rows' times. [s]
+    columns : dict of str to numpy.ndarray
+        Each column, NaN where null, SI.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FlightLogWarning)
         try:
-            time, columns, stats = align_span(recording.signals, rate, first, stop, gap_factor)
+            time, columns, _ = align_span(recording.signals, rate, first, stop, gap_factor)
         except RecordingError as exc:
             raise RecordingError(f"{recording.path}: {exc}") from exc
-    table, _ = _build(recording, mapping, aircraft, time, columns, stats, rate,
-                      derivative_window, caught)
-    return table
+    _add_loads(columns, aircraft, rate, derivative_window)
+    return time, columns
 
 
 def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | None,
@@ -179,19 +187,7 @@ def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | Non
 def _build(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | None,
            time: np.ndarray, columns: dict[str, np.ndarray], stats: list, rate: float,
            derivative_window: float, caught: list) -> tuple[pa.Table, IngestReport]:
-    derived: dict[str, str] = {}
-    not_computed: list[str] = []
-    if aircraft is None:
-        not_computed.append("X Y Z L M N: no aircraft given (--aircraft FILE or bo105)")
-    else:
-        loads, not_computed = compute_loads(columns, rate, aircraft, derivative_window)
-        for name, (values, how) in loads.items():
-            if name in columns and name not in ACCELERATIONS:
-                not_computed.append(f"{name}: recorded in the file, kept as recorded")
-                continue
-            columns[name] = values
-            derived[name] = how
-
+    derived, not_computed = _add_loads(columns, aircraft, rate, derivative_window)
     units = {s.name: s.unit for s in stats}
     ordered = [n for n in schema.CANONICAL if n in columns] + [
         n for n in columns if n not in schema.CANONICAL
@@ -234,6 +230,25 @@ def _build(recording: RawRecording, mapping: ChannelMap, aircraft: Aircraft | No
                                             "unix_ns": recording.start_time_ns}
     encoded = {k: json.dumps(v) for k, v in metadata.items()}
     return pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=encoded)), report
+
+
+def _add_loads(columns: dict[str, np.ndarray], aircraft: Aircraft | None, rate: float,
+               derivative_window: float) -> tuple[dict[str, str], list[str]]:
+    """Forces and moments added to ``columns`` (a recorded one kept, but the accelerations
+    moved to the CG); how each was derived, and why any is not."""
+    derived: dict[str, str] = {}
+    not_computed: list[str] = []
+    if aircraft is None:
+        not_computed.append("X Y Z L M N: no aircraft given (--aircraft FILE or bo105)")
+        return derived, not_computed
+    loads, not_computed = compute_loads(columns, rate, aircraft, derivative_window)
+    for name, (values, how) in loads.items():
+        if name in columns and name not in ACCELERATIONS:
+            not_computed.append(f"{name}: recorded in the file, kept as recorded")
+            continue
+        columns[name] = values
+        derived[name] = how
+    return derived, not_computed
 
 
 def _arrow(values: np.ndarray) -> pa.Array:

@@ -5,8 +5,9 @@ decodes it into the mapped signals and appends the rows of the flight table that
 (:mod:`flightlog.live.table`: the alignment and loads of ``flightlog ingest``, on the new
 samples only). The segmenter (:func:`flightlog.segmentation.segment`) runs on a trailing
 window of the table, from ``LOOKBACK`` before the earliest moment that may still belong to a
-manoeuvre not yet estimated: every ``interval`` seconds of wall time, and at once when the
-record reaches the moment a known manoeuvre's analysis window closes. Its cost is that of
+manoeuvre not yet estimated: every ``interval`` seconds of wall time or ``SEGMENT_EVERY`` of
+record, and at once when the record reaches the moment a known manoeuvre's analysis window
+closes. Its cost is that of
 the window, not of the record. A manoeuvre is estimated
 (:func:`flightlog.estimation.estimate_flight` on its rows and ``LEAD`` before them) twice: a
 **first** estimate by least squares (with ``method="both"``; else by the method asked) once
@@ -74,6 +75,9 @@ LEAD = 5.0
 LOOKBACK = Thresholds().reference_window
 #: Without an input under way, the record older than this is decided. [s]
 OPEN_SPAN = 15.0
+#: The segmenter runs every ``interval`` of wall time, or this much record, whichever is
+#: first: faster than real time, a manoeuvre is found well before its window closes. [s]
+SEGMENT_EVERY = 1.0
 #: Two detections of one input on one axis start less than this apart. [s]
 SAME_INPUT = 0.5
 RECURSIVE = "recursive"
@@ -160,7 +164,7 @@ class LiveSession:
         self._recursive: RecursiveFourier | None = None
         self._recursive_rows = 0
         self._sent_rows = 0
-        self._segmented = self._solved = float("-inf")
+        self._segmented = self._solved = self._segmented_record = float("-inf")
         self._ended = self._closed = False
 
     @property
@@ -214,8 +218,10 @@ class LiveSession:
         added = self.live.extend(self.topics, self.counts, finished=last) if (
             messages or last) else 0
         now = clock.monotonic()
-        if added and now - self._segmented >= self.interval or (
-                self.live.end_time >= self._due) or last:
+        record = self.live.end_time
+        if added and (now - self._segmented >= self.interval
+                      or record - self._segmented_record >= SEGMENT_EVERY) or (
+                record >= self._due) or last:
             self._segment()
         self._emit_done()
         if self.live.started and (now - self._solved >= self.interval or last):
@@ -268,7 +274,7 @@ class LiveSession:
 
     def _segment(self) -> None:
         """Segment the trailing window; start the estimates of the windows that closed."""
-        self._segmented = clock.monotonic()
+        self._segmented, self._segmented_record = clock.monotonic(), self.live.end_time
         if not self.live.started:
             return
         first = self.live.row_at(max(self._settled - LOOKBACK, 0.0))

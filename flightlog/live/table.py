@@ -26,7 +26,7 @@ from flightlog.aircraft import Aircraft
 from flightlog.channel_map import ChannelMap, parse_field_path
 from flightlog.errors import FlightLogWarning
 from flightlog.ingest import _arrow as float_column
-from flightlog.ingest import flight_table, flight_table_rows
+from flightlog.ingest import flight_rows, flight_table
 from flightlog.loads import DERIVATIVE_WINDOW, RATE_DERIVATIVES
 from flightlog.readers import attitude
 from flightlog.readers.mcap_reader import recording_from_samples
@@ -122,6 +122,8 @@ class LiveTable:
         self._start_ns = 0
         self._hold = 0  # rows the differentiator needs after a row before it is final
         self._blocks: list[np.ndarray] = []
+        self._affine: dict[str, tuple[float, float]] = {}
+        self._units: dict[str, str] = {}
 
     @property
     def started(self) -> bool:
@@ -155,12 +157,8 @@ class LiveTable:
         first = max(self.num_rows - self._hold, 0)
         stop = complete if finished else target + self._hold
         recording = self._recording(topics, counts, first / self.rate)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", FlightLogWarning)  # in the report at the end
-            rows = flight_table_rows(recording, self.mapping, self.aircraft, self.rate,
-                                     first, stop)
-        values = np.column_stack([rows.column(name).to_numpy(zero_copy_only=False)
-                                  for name in self.schema.names])
+        time, columns = flight_rows(recording, self.aircraft, self.rate, first, stop)
+        values = np.column_stack([time, *(columns[name] for name in self.schema.names[1:])])
         before = self.num_rows
         self._append(values[before - first:target - first])
         return target - before
@@ -195,13 +193,23 @@ class LiveTable:
             stamps, columns = topic.since(from_ns, before=2)
             time = (stamps - self._start_ns) / _NS
             for spec, column in zip(topic.specs, columns, strict=True):
-                values, unit = spec.to_si(column)
-                signals.append(RawSignal(spec.name, time, values, unit, spec.source,
-                                         spec.unit))
+                signals.append(RawSignal(spec.name, time, self._to_si(spec, column),
+                                         self._units[spec.name], spec.source, spec.unit))
         signals = attitude.joined(signals, self._quaternions)
         inventory = {topic: {"records": n, "used": topic in topics}
                      for topic, n in sorted(counts.items())}
         return RawRecording(str(self.path), "mcap", signals, self._start_ns, inventory, [])
+
+    def _to_si(self, spec, values: np.ndarray) -> np.ndarray:
+        """``spec.to_si(values)`` as the affine map it is (scale, offset and a unit
+        conversion): pint costs a millisecond a call, twenty signals ten times a second.
+        The map is read off ``to_si`` at 0 and 1; ``tests/test_live.py`` checks the rows
+        against ingest's, bit for bit."""
+        if spec.name not in self._affine:
+            (at_zero, at_one), self._units[spec.name] = spec.to_si(np.array([0.0, 1.0]))
+            self._affine[spec.name] = (at_zero, at_one - at_zero)
+        offset, slope = self._affine[spec.name]
+        return values * slope + offset if offset else values * slope
 
     def _append(self, values: np.ndarray) -> None:
         done = 0

@@ -4,7 +4,9 @@ A BO 105 flight with a 3211 on each of two controls is written as a logger write
 (``flightlog.mcap_writer.write_mcap(..., pace=N)``: time 0 is the wall clock when writing
 begins, so record time ``t`` is written at ``start + t / N``) while ``flightlog watch`` follows
 it in its own process. Latency: ``emitted_at`` of a manoeuvre's rows in ``LIVE.csv`` less the
-moment the last sample of its analysis window was written; at 1x and ``--speedup`` real time.
+moment the last sample of its analysis window was written; at 1x and ``--speedup`` real time;
+of its first rows (least squares, as the window closes) and of its RBFN rows (the final
+estimate, a second of record after the window).
 Throughput: the logger layout (700 messages/s) at the pace that makes ``--rate`` messages/s,
 over ``--minutes`` of flight; the watcher's CPU time over its wall time, and its peak
 resident memory.
@@ -64,13 +66,19 @@ def watched(frame: pd.DataFrame, folder: Path, pace: float) -> dict:
     finished = time.time()
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     rows = pd.read_csv(log)
-    manoeuvres = rows[rows["method"] != "recursive"].groupby("segment").first()
-    emitted = manoeuvres["emitted_at"].map(lambda s: datetime.fromisoformat(s).timestamp())
-    latency = emitted - (started + manoeuvres["analysis_end"] / pace)
+    made = rows[rows["method"] != "recursive"]
+
+    def latency(chosen: pd.DataFrame) -> pd.Series:
+        first = chosen.groupby("segment").first()
+        emitted = first["emitted_at"].map(lambda s: datetime.fromisoformat(s).timestamp())
+        return emitted - (started + first["analysis_end"] / pace)
+
+    first, rbfn = latency(made), latency(made[made["method"] == "rbfn"])
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return {"pace": pace, "messages_per_s": sum(t.rate_hz for t in LOGGER_TOPICS) * pace,
-            "flight_s": float(frame["time"].iloc[-1]), "manoeuvres": len(manoeuvres),
-            "latency_median_s": float(latency.median()), "latency_max_s": float(latency.max()),
+            "flight_s": float(frame["time"].iloc[-1]), "manoeuvres": len(first),
+            "first_median_s": float(first.median()), "first_max_s": float(first.max()),
+            "rbfn_median_s": float(rbfn.median()), "rbfn_max_s": float(rbfn.max()),
             "cpu_cores": cpu / (finished - started), "after_last_write_s": finished - written,
             "peak_mb": after.ru_maxrss / 1024}
 
