@@ -17,6 +17,7 @@ resident memory.
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import subprocess
 import sys
@@ -91,6 +92,8 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="no 1x run; 1 minute")
     args = parser.parse_args()
     print(machine(), flush=True)
+    print("load average over the last 1, 5, 15 minutes at the start: "
+          + ", ".join(f"{load:.2f}" for load in os.getloadavg()), flush=True)
     layout = sum(t.rate_hz for t in LOGGER_TOPICS)
     results = []
     with tempfile.TemporaryDirectory() as folder:
@@ -100,6 +103,8 @@ def main() -> None:
         long = flight(1.0 if args.quick else args.minutes)
         results.append(watched(long, Path(folder), args.rate / layout))
     print(pd.DataFrame(results).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    print("load average over the last 1, 5, 15 minutes at the end: "
+          + ", ".join(f"{load:.2f}" for load in os.getloadavg()))
 
 
 if __name__ == "__main__":
