@@ -56,8 +56,6 @@ def schedule_command(campaign: Path, output: Path, against: str, names: str | No
     chosen by maximum marginal likelihood (with --scatter stated, no scatter term). The band
     is the posterior 95 % interval of the schedule.
     """
-    from rich.markup import escape
-
     from flightlog.atomic import write_csv
     from flightlog.campaign.schedule import (
         plot_schedules,
@@ -85,7 +83,7 @@ def schedule_command(campaign: Path, output: Path, against: str, names: str | No
                                                    f"against {against}"))
     if review is not None:
         written.append(write_schedule_review(table, review, overview))
-    unit = escape(f"[{table['against_unit'].iloc[0]}]")  # not rich markup
+    unit = f"[{table['against_unit'].iloc[0]}]"  # print_frame prints brackets as they are
     print_frame(overview, f"schedules against {against} {unit} (Gaussian process; length "
                           f"scale {unit}, scatter beyond the estimates' std and mean 95 % "
                           "band half-width in the derivative's unit)")
