@@ -236,6 +236,16 @@ def test_segment_log_and_indicators(tmp_path):
     assert_allclose(times, [0.0, 0.2, 0.8, 10.0])
     assert_allclose([v[0] for v in levels], [0.0, 1.0, 0.0, 0.0])
     assert static(store, "/segments/indicator/theta1s", "SeriesLines:interpolation_mode")
+    # the same as states for the state timeline: a band per manoeuvre
+    times, states = rows(store, "/segments/state/theta1s", "StateChange:state")
+    assert_allclose(times, [0.0, 1.0, 3.7, 5.0, 10.0])
+    assert [v[0] for v in states] == ["none", "3211", "free response", "none", "none"]
+    _, states = rows(store, "/segments/state/theta1c", "StateChange:state")
+    assert [v[0] for v in states] == ["none", "doublet", "free response", "none", "none"]
+    assert static(store, "/segments/state/theta1s", "StateConfiguration:values") == [
+        "3211", "free response", "none"]
+    assert static(store, "/segments/state/theta1s", "StateConfiguration:visible") == [
+        True, True, False]
 
 
 def test_overlapping_manoeuvres_take_the_higher_level():
@@ -414,9 +424,17 @@ def test_every_plot_shows_the_whole_record_names_its_unit_and_places_its_legend(
     path = write_review(synthetic_table(start_ns=1_700_000_000_000_000_000), tmp_path / "r.rrd",
                         derivatives=DERIVATIVES, segments=SEGMENTS,
                         traces={"X_u": np.linspace(-0.03, -0.01, 1001)})
-    plots = {name: view for name, view in blueprint_views(path).items()
+    views = blueprint_views(path)
+    plots = {name: view for name, view in views.items()
              if view["class_identifier"] == ["TimeSeries"]}
-    assert len(plots) >= 7  # by name: the manoeuvre strip is on two tabs
+    assert len(plots) >= 6
+    # the manoeuvres as bands over the whole record, on the same time axis as the plots
+    (strip,) = [view for name, view in views.items() if name.startswith("manoeuvres:")]
+    assert strip["class_identifier"] == ["StateTimeline"]
+    assert strip["space_origin"] == ["/segments/state"]
+    assert strip["VisibleTimeRanges:ranges"] == [
+        {"timeline": "flight_time", "range": {"start": None, "end": None}}]
+    assert strip["TimeAxis:view_range"] == [{"start": 0, "end": 10_000_000_000}]
     for name, view in plots.items():
         # both ends unbounded: the whole record, not a window trailing the cursor
         assert view["VisibleTimeRanges:ranges"] == [

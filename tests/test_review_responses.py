@@ -82,7 +82,9 @@ def test_derivative_tabs_carry_the_manoeuvre_strip():
 
     with_segments = tab(Contents(lanes=["theta0"], derivatives={"M": ["M_q"]}, span=(0, 70)))
     strip, grid = with_segments.contents
-    assert with_segments.name == "M" and strip.origin == "/segments/indicator"
+    assert with_segments.name == "M" and strip.origin == "/segments/state"
+    assert strip.contents == "$origin/**\n- /segments/state/trim"  # the controls' lanes only
+    assert with_segments.row_shares == [3, 7]
     assert type(grid).__name__ == "Grid" and grid.contents[0].origin == "/derivatives/M/M_q"
     alone = tab(Contents(derivatives={"M": ["M_q"]}, span=(0, 70)))
     assert [type(v).__name__ for v in alone.contents] == ["Grid"]

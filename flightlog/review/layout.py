@@ -34,8 +34,8 @@ FIT_KEY = "measured grey, rbfn orange, ols green"
 #: The derivative table's columns, in the order shown.
 TABLE_COLUMNS = ("derivative", "method", "value", "std", "ci_low", "ci_high", "unit",
                  "identifiable", "note", "at_trim", "segment")
-INDICATOR_TITLE = ("manoeuvres: 1 during the input, 0.5 in the free response after it "
-                   "(colours as the controls below)")
+INDICATOR_TITLE = ("manoeuvres: the input in its control's colour, the free response after "
+                   "it pale")
 
 
 @dataclass
@@ -70,11 +70,18 @@ def _signal_views(contents: Contents, groups: tuple[str, ...]) -> list[rrb.TimeS
     return views
 
 
-def _indicator_view(contents: Contents) -> list[rrb.TimeSeriesView]:
+def _indicator_view(contents: Contents, trim: bool = True) -> list[rrb.View]:
+    """The manoeuvres as bands, one lane per control (and one for trim), over the whole
+    record."""
     if not contents.lanes:
         return []
-    return [_plot(contents, INDICATOR_TITLE, "/segments/indicator", legend=NO_LEGEND,
-                  axis_y=rrb.ScalarAxis(range=(-0.1, 1.1), zoom_lock=True))]
+    shown = "$origin/**" if trim else f"$origin/**\n- {paths.manoeuvre_state('trim')}"
+    axis = None
+    if contents.span is not None:
+        start, end = (rrb.TimeRangeBoundary.absolute(seconds=t) for t in contents.span)
+        axis = rrb.TimeAxis(view_range=rrb.TimeRange(start=start, end=end), zoom_lock=False)
+    return [rrb.StateTimelineView(name=INDICATOR_TITLE, origin="/segments/state",
+                                  contents=shown, time_ranges=WHOLE_RECORD, time_view=axis)]
 
 
 def _plot(contents: Contents, name: str, origin: str, shown: list[str] | None = None, *,
@@ -101,7 +108,11 @@ def _derivative_view(contents: Contents, output: str, name: str) -> rrb.TimeSeri
 
 
 def _tab(name: str, views: list) -> list[rrb.Vertical]:
-    return [rrb.Vertical(*views, name=name)] if views else []
+    """A tab of views one above the other; the manoeuvre strip, a lane per control, taller."""
+    if not views:
+        return []
+    shares = [2.0 if isinstance(v, rrb.StateTimelineView) else 1.0 for v in views]
+    return [rrb.Vertical(*views, name=name, row_shares=shares)]
 
 
 def blueprint(contents: Contents, active: str | None = None) -> rrb.Blueprint:
@@ -115,9 +126,9 @@ def blueprint(contents: Contents, active: str | None = None) -> rrb.Blueprint:
     # the manoeuvre strip over each output's plots, on the same time axis: where the trace
     # comes from (the viewer has no shaded spans)
     derivative_tabs = [
-        rrb.Vertical(*_indicator_view(contents),
+        rrb.Vertical(*_indicator_view(contents, trim=False),
                      rrb.Grid(*[_derivative_view(contents, output, name) for name in names]),
-                     row_shares=[1, 7] if contents.lanes else None, name=output)
+                     row_shares=[3, 7] if contents.lanes else None, name=output)
         for output, names in contents.derivatives.items()
     ]
     if derivative_tabs:

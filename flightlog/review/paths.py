@@ -5,6 +5,8 @@
     /signals/{states,controls,accelerations,loads,other}/<column>   controls: the aircraft's
     /segments/log                        text entry at each manoeuvre start and end
     /segments/indicator/<axis>           1 during the input, 0.5 in the analysis tail, else 0
+    /segments/state/<axis>               the same as states: the manoeuvre's kind, then
+                                         "free response", then "none" (a band per manoeuvre)
     /derivatives/<output>/<derivative>   delta-method trace; children mean, ci, ols, ols_ci,
                                          and segments_<method>/<segment>{,/ci} per segment
     /fit/<output>/{measured,rbfn,ols}
@@ -99,6 +101,12 @@ def color_key(names: list[str], controls: tuple[str, ...]) -> str:
 def indicator(lane: str) -> str:
     """Entity of the manoeuvre indicator of control ``lane`` (or ``trim``)."""
     return f"/segments/indicator/{part(lane)}"
+
+
+def manoeuvre_state(lane: str) -> str:
+    """Entity of the manoeuvre states of control ``lane`` (or ``trim``): a band per
+    manoeuvre in the state timeline."""
+    return f"/segments/state/{part(lane)}"
 
 
 def derivative(output: str, name: str) -> str:

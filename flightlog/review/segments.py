@@ -66,7 +66,46 @@ def send_segments(recording: rr.RecordingStream, manoeuvres: list[Manoeuvre],
                                              interpolation_mode="StepAfter",
                                              colors=paths.series_color(lane, controls)),
                       static=True, strict=True)
+        _send_states(recording, lane, [m for m in manoeuvres if m.lane == lane], timebase,
+                     span, paths.series_color(lane, controls))
     return lanes
+
+
+#: The state of a lane outside its manoeuvres (not drawn) and in a manoeuvre's analysis tail.
+NONE, RESPONSE = "none", "free response"
+
+
+def states(manoeuvres: list[Manoeuvre], span: tuple[float, float]
+           ) -> tuple[np.ndarray, list[str]]:
+    """Breakpoints [s] and states of one lane: the kind of the manoeuvre whose input is being
+    applied, :data:`RESPONSE` in its analysis tail, :data:`NONE` elsewhere (the indicator's
+    levels, named; where manoeuvres overlap the input wins)."""
+    breaks, levels = indicator(manoeuvres, span)
+    out = []
+    for at, level in zip(breaks, levels, strict=True):
+        if level == INPUT:
+            kind = next(m.kind for m in manoeuvres if m.t_start <= at < m.t_end)
+            out.append(str(kind))
+        else:
+            out.append(RESPONSE if level == ANALYSIS else NONE)
+    return breaks, out
+
+
+def _send_states(recording: rr.RecordingStream, lane: str, manoeuvres: list[Manoeuvre],
+                 timebase: Timebase, span: tuple[float, float],
+                 color: tuple[int, int, int] | None) -> None:
+    entity = paths.manoeuvre_state(lane)
+    breaks, named = states(manoeuvres, span)
+    recording.send_columns(entity, indexes=timebase.columns(breaks),
+                           columns=rr.StateChange.columns(state=named), strict=True)
+    kinds = sorted({s for s in named if s not in (NONE, RESPONSE)})
+    full = color or (128, 128, 128)
+    pale = tuple(int(255 - 0.45 * (255 - c)) for c in full)
+    recording.log(entity, rr.StateConfiguration(
+        values=[*kinds, RESPONSE, NONE],
+        labels=[*kinds, RESPONSE, ""],
+        colors=[full] * len(kinds) + [pale, (255, 255, 255)],
+        visible=[True] * len(kinds) + [True, False]), static=True, strict=True)
 
 
 def _lane_order(lane: str, controls: tuple[str, ...]) -> tuple[int, str]:
