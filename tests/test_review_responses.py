@@ -80,10 +80,11 @@ def test_derivative_tabs_carry_the_manoeuvre_strip():
     def tab(contents):
         return find(blueprint(contents).root_container, "derivatives").contents[0]
 
-    with_segments = tab(Contents(lanes=["theta0"], derivatives={"M": ["M_q"]}, span=(0, 70)))
+    with_segments = tab(Contents(lanes=["theta0", "trim"], derivatives={"M": ["M_q"]},
+                                 span=(0, 70)))
     strip, grid = with_segments.contents
     assert with_segments.name == "M" and strip.origin == "/segments/state"
-    assert strip.contents == "$origin/**\n- /segments/state/trim"  # the controls' lanes only
+    assert strip.contents == ["/segments/state/theta0"]  # the controls' lanes, not trim
     assert with_segments.row_shares == [3, 7]
     assert type(grid).__name__ == "Grid" and grid.contents[0].origin == "/derivatives/M/M_q"
     alone = tab(Contents(derivatives={"M": ["M_q"]}, span=(0, 70)))

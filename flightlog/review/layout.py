@@ -75,7 +75,7 @@ def _indicator_view(contents: Contents, trim: bool = True) -> list[rrb.View]:
     record."""
     if not contents.lanes:
         return []
-    shown = "$origin/**" if trim else f"$origin/**\n- {paths.manoeuvre_state('trim')}"
+    shown = [paths.manoeuvre_state(lane) for lane in contents.lanes if trim or lane != "trim"]
     axis = None
     if contents.span is not None:
         start, end = (rrb.TimeRangeBoundary.absolute(seconds=t) for t in contents.span)
