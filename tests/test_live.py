@@ -109,9 +109,10 @@ def test_watch_estimates_each_manoeuvre_of_a_flight_being_written(tmp_path):
     made = rows[rows["method"] != "recursive"].copy()
     made["input"] = made["segment"].str.split("@").str[0]
     assert sorted(made["input"].unique()) == ["3211:theta1c", "3211:theta1s"]
-    # the record passed each window by more than a second in one write: one estimate each
+    # least squares as each window closed, both methods a second of record later
     assert made.groupby(["segment", "method", "stage"]).size().eq(60).all()
-    assert set(made["stage"]) == {"final"}
+    stages = made.groupby("method")["stage"].unique().map(list).to_dict()
+    assert stages == {"ols": ["first", "final"], "rbfn": ["final"]}
     per_manoeuvre = made[made["stage"] == "final"]
     assert per_manoeuvre.groupby(["segment", "method"]).size().tolist() == [60] * 4
     # as the offline estimate of the finished file, each segment alone
@@ -231,11 +232,10 @@ def test_live_estimates_equal_offline_within_their_intervals(watched_long_flight
                 estimate.derivatives.assign(label=estimate.segment))
     assert {stage: len(found) for stage, found in by_stage.items()} == {"first": 5,
                                                                         "final": 5}
-    # made as soon as the record was past each window's margin, read a tenth of a second of
-    # file at a time in whole chunks of the logger (0.09 s)
+    # each on the record up to its window's margin, however far the last read went
     for stage, margin in (("first", FIRST_MARGIN), ("final", FINAL_MARGIN)):
         late = [e.record_end - e.analysis_end - margin for e in made if e.stage == stage]
-        assert 0.0 <= min(late) and max(late) < 0.2, (stage, late)
+        np.testing.assert_allclose(late, 0.0, atol=1e-9, err_msg=stage)
     # measured: least squares first within 0.36 std of offline, the final within 0.03
     for stage, methods, tolerance in (("first", 1, 0.5), ("final", 2, 0.1)):
         live = pd.concat(by_stage[stage]).merge(

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+from threadpoolctl import threadpool_limits
 
 from estimator.recursive import RecursiveFourier
 from flightlog.aircraft import Aircraft
@@ -78,6 +79,8 @@ OPEN_SPAN = 15.0
 #: The segmenter runs every ``interval`` of wall time, or this much record, whichever is
 #: first: faster than real time, a manoeuvre is found well before its window closes. [s]
 SEGMENT_EVERY = 1.0
+#: Wall time between updates of the table, unless a window is due to close. [s]
+EXTEND_EVERY = 0.1
 #: Two detections of one input on one axis start less than this apart. [s]
 SAME_INPUT = 0.5
 RECURSIVE = "recursive"
@@ -165,6 +168,7 @@ class LiveSession:
         self._recursive_rows = 0
         self._sent_rows = 0
         self._segmented = self._solved = self._segmented_record = float("-inf")
+        self._extended = float("-inf")
         self._ended = self._closed = False
 
     @property
@@ -215,9 +219,17 @@ class LiveSession:
         if self._closed:
             return len(messages)
         last = self.finished
-        added = self.live.extend(self.topics, self.counts, finished=last) if (
-            messages or last) else 0
         now = clock.monotonic()
+        # the table grows every EXTEND_EVERY of wall time (an update costs some milliseconds
+        # whatever it adds), and at once when a window is due to close
+        horizon = min((t.last_ns for t in self.topics.values() if t.last_ns is not None),
+                      default=None)
+        due = horizon is not None and self.live.started and (
+            horizon - self.live.start_ns) / 1e9 >= self._due
+        added = 0
+        if last or messages and (due or now - self._extended >= EXTEND_EVERY):
+            self._extended = now
+            added = self.live.extend(self.topics, self.counts, finished=last)
         record = self.live.end_time
         if added and (now - self._segmented >= self.interval
                       or record - self._segmented_record >= SEGMENT_EVERY) or (
@@ -303,11 +315,11 @@ class LiveSession:
             blocked = any(row["t_end"] < t < row["analysis_end"] + FINAL_MARGIN
                           for t in open_from)
             settle = self.thresholds.settle_time
-            if last or (not blocked and end >= manoeuvre.closes(FINAL_MARGIN, settle)):
-                manoeuvre.final = self._fit(manoeuvre, "final")
-            elif manoeuvre.first is None and not blocked and end >= manoeuvre.closes(
+            if manoeuvre.first is None and not blocked and end >= manoeuvre.closes(
                     FIRST_MARGIN, settle):
                 manoeuvre.first = self._fit(manoeuvre, "first")
+            if last or (not blocked and end >= manoeuvre.closes(FINAL_MARGIN, settle)):
+                manoeuvre.final = self._fit(manoeuvre, "final")
         for manoeuvre in list(self.manoeuvres):
             if manoeuvre.final is None and manoeuvre not in seen and \
                     manoeuvre.row["t_start"] >= reliable:
@@ -340,9 +352,13 @@ class LiveSession:
     def _fit(self, manoeuvre: Manoeuvre, stage: str) -> Future:
         """Start the estimate of ``manoeuvre`` on the rows so far (in the worker thread)."""
         row = {k: v for k, v in manoeuvre.row.items() if k in SEGMENT_COLUMNS}
-        rows = self.live.rows(self.live.row_at(row["t_start"] - max(LEAD, TRIM_WINDOW)))
+        # up to the margin, not to whatever the last read brought: the same estimate
+        # however the file was read (all of it at the end of the record)
+        margin = FIRST_MARGIN if stage == "first" else FINAL_MARGIN
+        stop = None if self.finished else self.live.row_at(row["analysis_end"] + margin) + 1
+        rows = self.live.rows(self.live.row_at(row["t_start"] - max(LEAD, TRIM_WINDOW)), stop)
         one = pd.DataFrame([row], columns=SEGMENT_COLUMNS)
-        end = self.live.end_time
+        end = float(rows.column("time")[-1].as_py())
 
         # least squares first: a fit in 0.1 s that is the offline one within its interval
         # while the record ends just past the window; the network's fit takes about a
@@ -350,8 +366,11 @@ class LiveSession:
         method = "ols" if stage == "first" and self.method == "both" else self.method
 
         def estimate() -> Estimated:
-            derivatives = estimate_flight(rows, segments=one, method=method,
-                                          **self.options).derivatives
+            # one BLAS and OpenMP thread: k-means on a few thousand samples gains nothing
+            # from a second, which the reading needs
+            with threadpool_limits(1):
+                derivatives = estimate_flight(rows, segments=one, method=method,
+                                              **self.options).derivatives
             return Estimated(manoeuvre.label, float(row["analysis_end"]), derivatives,
                              stage, end)
 

@@ -126,6 +126,11 @@ class LiveTable:
         self._units: dict[str, str] = {}
 
     @property
+    def start_ns(self) -> int:
+        """Time zero of the record. [ns]"""
+        return self._start_ns
+
+    @property
     def started(self) -> bool:
         return self.schema is not None
 
