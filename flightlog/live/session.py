@@ -14,9 +14,9 @@ the window, not of the record. A manoeuvre is estimated
 the record is ``FIRST_MARGIN`` past its ``analysis_end``, and the **final** one, by the
 method asked (RBFN delta method and least squares), at ``FINAL_MARGIN`` past it, when the
 fit's zero-phase low-pass sees the samples after the window that the offline estimate of the
-finished file sees. Measured on a simulated flight (``tests/test_live.py``): the first least
-squares within 0.36 of its standard deviation of the offline estimate, the final estimates
-within 0.03; a network fitted at ``FIRST_MARGIN`` would be outside its interval for 12 of 132
+finished file sees. On a simulated flight (``tests/test_live.py``) the first least squares
+is within half its standard deviation of the offline estimate, the final estimates within a
+tenth; a network fitted 0.1-0.2 s after the window was outside its interval for 12 of 132
 derivatives (8 standard deviations at most), which is why the first estimate is least
 squares. The fits run in a worker thread, so that reading goes on while a network is
 fitted. Beside them a recursive estimate (:class:`estimator.recursive.
