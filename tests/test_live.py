@@ -1,6 +1,9 @@
-"""Live: an MCAP followed while it is written (chunked, unchunked, cut mid-record), and
-`flightlog watch` on a flight a writer thread is still flying: each manoeuvre estimated once,
-as the offline estimate of the finished file, the CSV log and the Rerun recording written."""
+"""Live: an MCAP followed while it is written (chunked, unchunked, cut mid-record);
+`flightlog watch` on a flight being written: each manoeuvre by least squares as its window
+closes and by both methods a second later, as the offline estimate of the finished file, the
+CSV log and the Rerun recording written; a session stepped through a longer flight: its table
+ingest's, its segments the offline ones, its estimates the offline ones within their
+intervals; the segmenter's running median equal to scipy's on short records."""
 
 from __future__ import annotations
 
