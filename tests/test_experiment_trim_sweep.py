@@ -116,8 +116,11 @@ def bound_errors(case):
 
 
 def test_exact_derivative_read_at_recorded_speed_is_exact_without_noise(bound_errors):
+    # exact to rounding: Eq. 7 takes the square root of the relative norm, so the spline's
+    # rounding at its knots (1.6e-16 of Y_u with scipy 1.17) scores 6.6e-9; reading the
+    # reference at a speed off by 1e-6 of itself would score about 1e-3
     for name in DERIVATIVES:
-        assert bound_errors[name, "exact", 0.0] < 1e-12
+        assert bound_errors[name, "exact", 0.0] < 1e-7
 
 
 @pytest.mark.parametrize("index", range(1, len(NOISE_LEVELS)))
