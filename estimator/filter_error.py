@@ -91,11 +91,13 @@ from estimator.output_error import (
     _coloured_middle,
     _correlated,
     _correlation_lag,
+    _finite_cost,
     _initial_state,
     _ml_cost,
     _normal_equations,
     _relax,
     _weighted_cost,
+    marquardt_step,
 )
 from estimator.state_space import BETWEEN, Response, StateSpaceModel, discretize
 
@@ -254,20 +256,14 @@ def filter_error(
         scale[scale == 0] = 1.0
         scaled = information / np.outer(scale, scale)
         cost = _weighted_cost(v, whitener)
-        while True:
-            step = scipy.linalg.solve(scaled + marquardt * np.eye(n_par),
-                                      gradient / scale, assume_a="pos") / scale
+        def tried(step, theta=theta, f=f, whitener=whitener):
             trial_theta, trial_f = theta + step[:n_model], f + step[n_model:]
             trial = predict(trial_theta[None], trial_f[None], whitener)
             trial_v = None if trial is None else innovations(trial)
-            trial_cost = _weighted_cost(trial_v, whitener) if trial_v is not None and all(
-                np.isfinite(r).all() for r in trial_v) else np.inf
-            if trial_cost < cost:
-                marquardt = max(marquardt / 10, MARQUARDT[1])
-                break
-            marquardt *= 10
-            if marquardt > MARQUARDT[2]:
-                break
+            return _finite_cost(trial_v, whitener), (trial_theta, trial_f, trial_v)
+
+        step, (trial_theta, trial_f, trial_v), marquardt = marquardt_step(
+            scaled, gradient, scale, marquardt, cost, tried)
         if marquardt > MARQUARDT[2]:
             converged, message = True, "no step lowers the cost"
             break

@@ -71,10 +71,12 @@ from estimator.output_error import (
     _coloured_middle,
     _correlated,
     _correlation_lag,
+    _finite_cost,
     _ml_cost,
     _normal_equations,
     _relax,
     _weighted_cost,
+    marquardt_step,
 )
 
 #: The sensors that drive the kinematics, in the column order of ``imu``.
@@ -511,19 +513,13 @@ def reconstruct_flight_path(
         scale[scale == 0] = 1.0
         scaled = information / np.outer(scale, scale)
         cost = _weighted_cost(v, whitener)
-        while True:
-            step = scipy.linalg.solve(scaled + marquardt * np.eye(len(scale)),
-                                      gradient / scale, assume_a="pos") / scale
+        def tried(step, theta=theta, x0=x0, whitener=whitener):
             trial_theta, trial_x0 = theta + step[:n_par], x0 + step[n_par:].reshape(x0.shape)
             trial = residual(simulate(trial_theta, trial_x0))
-            trial_cost = _weighted_cost(trial, whitener) if all(
-                np.isfinite(r).all() for r in trial) else np.inf
-            if trial_cost < cost:
-                marquardt = max(marquardt / 10, MARQUARDT[1])
-                break
-            marquardt *= 10
-            if marquardt > MARQUARDT[2]:
-                break
+            return _finite_cost(trial, whitener), (trial_theta, trial_x0, trial)
+
+        step, (trial_theta, trial_x0, trial), marquardt = marquardt_step(
+            scaled, gradient, scale, marquardt, cost, tried)
         if marquardt > MARQUARDT[2]:
             converged, message = True, "no step lowers the cost"
             break

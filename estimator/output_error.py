@@ -253,20 +253,14 @@ def output_error(
         scale[scale == 0] = 1.0
         scaled = information / np.outer(scale, scale)
         cost = _weighted_cost(v, whitener)
-        while True:
-            step = scipy.linalg.solve(scaled + marquardt * np.eye(len(scale)),
-                                      gradient / scale, assume_a="pos") / scale
+        def tried(step, theta=theta, x0=x0, whitener=whitener):
             trial_theta = theta + step[:n_par]
             trial_x0 = x0 + step[n_par:].reshape(x0.shape)
             trial = residual(simulate(trial_theta, trial_x0))
-            trial_cost = _weighted_cost(trial, whitener) if all(
-                np.isfinite(r).all() for r in trial) else np.inf
-            if trial_cost < cost:
-                marquardt = max(marquardt / 10, MARQUARDT[1])
-                break
-            marquardt *= 10
-            if marquardt > MARQUARDT[2]:
-                break
+            return _finite_cost(trial, whitener), (trial_theta, trial_x0, trial)
+
+        step, (trial_theta, trial_x0, trial), marquardt = marquardt_step(
+            scaled, gradient, scale, marquardt, cost, tried)
         if marquardt > MARQUARDT[2]:
             # no step, however short, lowers the cost: a minimum
             converged, message = True, "no step lowers the cost"
@@ -346,6 +340,39 @@ def _relax(v: list[np.ndarray], n_total: int, noise: str) -> np.ndarray:
 
 def _ml_cost(whitener: np.ndarray) -> float:
     return -float(np.log(np.abs(np.diag(whitener))).sum())
+
+
+def marquardt_step(scaled: np.ndarray, gradient: np.ndarray, scale: np.ndarray,
+                   marquardt: float, cost: float, tried):
+    """One step-controlled Levenberg-Marquardt step in scaled parameters [1, sec. 4.13].
+
+    The normal equations ``(M / (s s^T) + lambda I) (s step) = g / s`` are solved with the
+    Marquardt factor ``lambda``, raised tenfold until ``tried(step)``, returning ``(cost,
+    state)`` (an infinite cost where the step fails), lowers ``cost``; after a success it is
+    lowered tenfold (not below ``MARQUARDT[1]``).
+
+    Returns
+    -------
+    (step, state, marquardt)
+        The last step tried and its state; ``marquardt`` above ``MARQUARDT[2]`` when no
+        step, however short, lowers the cost.
+    """
+    while True:
+        step = scipy.linalg.solve(scaled + marquardt * np.eye(len(scale)),
+                                  gradient / scale, assume_a="pos") / scale
+        trial_cost, state = tried(step)
+        if trial_cost < cost:
+            return step, state, max(marquardt / 10, MARQUARDT[1])
+        marquardt *= 10
+        if marquardt > MARQUARDT[2]:
+            return step, state, marquardt
+
+
+def _finite_cost(v: list[np.ndarray] | None, whitener: np.ndarray) -> float:
+    """:func:`_weighted_cost`, infinite where a residual is missing or not finite."""
+    if v is None or not all(np.isfinite(r).all() for r in v):
+        return np.inf
+    return _weighted_cost(v, whitener)
 
 
 def _weighted_cost(v: list[np.ndarray], whitener: np.ndarray) -> float:
