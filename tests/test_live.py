@@ -13,8 +13,10 @@ import sys
 import time
 from pathlib import Path
 
+import datafusion
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
@@ -133,6 +135,26 @@ def test_watch_estimates_each_manoeuvre_of_a_flight_being_written(tmp_path):
     entities = {str(e) for e in RrdReader(rrd).stream().collect().schema().entity_paths()}
     assert "/signals/states/q" in entities
     assert "/derivatives/M/M_q/rbfn" in entities and "/derivatives/M/M_q/ols" in entities
+    # the manoeuvre strip of `review`, as each manoeuvre was reported
+    store = RrdReader(rrd).stream().collect()
+    for axis in ("theta1s", "theta1c"):
+        (row,) = found[(found["kind"] == "3211") & (found["axis"] == axis)].itertuples()
+        times, states = strip_states(store, f"/segments/state/{axis}")
+        assert states == ["none", "3211", "free response", "none"], (axis, states)
+        np.testing.assert_allclose(times[1:], [row.t_start, row.t_end, row.analysis_end],
+                                   atol=1e-6)
+
+
+def strip_states(store, entity: str) -> tuple[np.ndarray, list[str]]:
+    """Times [s] and states of a manoeuvre-strip lane as the viewer reads them (a row per
+    time, the latest logged), where the state changes."""
+    context = datafusion.SessionContext()  # must outlive the query
+    table = store.reader(index="flight_time", contents=entity, ctx=context).to_arrow_table()
+    table = table.sort_by("flight_time")
+    seconds = table.column("flight_time").cast(pa.int64()).to_numpy() / 1e9
+    states = [v[0] for v in table.column(f"{entity}:StateChange:state").to_pylist()]
+    changes = [i for i, state in enumerate(states) if i == 0 or state != states[i - 1]]
+    return seconds[changes], [states[i] for i in changes]
 
 
 def test_running_median_equals_scipys_on_records_shorter_than_its_window():

@@ -133,7 +133,7 @@ class LiveSession:
     sinks : list
         Objects with ``estimated(Estimated)``, called with every estimate, and optionally
         ``flight_rows(table, segments)``, called with the rows added since the last call and the
-        manoeuvres found (:mod:`flightlog.live.sinks`).
+        manoeuvres whose window has closed, :attr:`closed` (:mod:`flightlog.live.sinks`).
     """
 
     def __init__(self, path: str | Path, mapping: ChannelMap, aircraft: Aircraft | None, *,
@@ -196,6 +196,14 @@ class LiveSession:
     def segments(self) -> pd.DataFrame:
         """The manoeuvres found, one row each as last segmented."""
         return pd.DataFrame([m.row for m in self.manoeuvres], columns=SEGMENT_COLUMNS)
+
+    @property
+    def closed(self) -> pd.DataFrame:
+        """The manoeuvres whose window has closed for good (their final estimate made or under
+        way), as segmented then: their rows no longer change."""
+        return pd.DataFrame([m.row for m in self.manoeuvres
+                             if m.final is not None and m.final is not False],
+                            columns=SEGMENT_COLUMNS)
 
     @property
     def table(self) -> pa.Table | None:
@@ -406,7 +414,7 @@ class LiveSession:
         self._sent_rows += fresh.num_rows
         for sink in self.sinks:
             if hasattr(sink, "flight_rows"):
-                sink.flight_rows(fresh, self.segments)
+                sink.flight_rows(fresh, self.closed)
 
     def _update_recursive(self) -> None:
         names = self.live.schema.names

@@ -9,7 +9,8 @@ estimate was made at, s) and ``emitted_at`` (wall-clock UTC, ISO 8601); each est
 are written and flushed at once. The Rerun
 stream uses the entity paths and the layout of ``flightlog review``
 (:mod:`flightlog.review.paths`, :func:`flightlog.review.layout.blueprint`), so that a live
-session and an offline review look alike: the signals as they arrive, the segment log, and each
+session and an offline review look alike: the signals as they arrive, the segment log and the
+manoeuvre strip of each manoeuvre whose window has closed, and each
 derivative's estimates (``/derivatives/<output>/<name>/<method>``) at the record time they were
 made, with their interval.
 """
@@ -28,7 +29,9 @@ from flightlog.aircraft import controls_of
 from flightlog.estimation import COLUMNS
 from flightlog.live.session import Estimated
 from flightlog.review import paths
+from flightlog.review.inputs import Manoeuvre, check_segments
 from flightlog.review.layout import Contents, blueprint
+from flightlog.review.segments import send_lanes, send_log
 from flightlog.review.series import FLIGHT_TIME, Timebase, as_float_array, send_scalars
 
 LOG_COLUMNS = [*COLUMNS, "segment", "analysis_end", "stage", "record_end", "emitted_at"]
@@ -65,30 +68,39 @@ class RerunStream:
     def __init__(self, recording: rr.RecordingStream) -> None:
         self.recording = recording
         self._segments: set[str] = set()
+        self._manoeuvres: list[Manoeuvre] = []
+        self._lanes: list[str] = []
+        self._span: tuple[float, float] | None = None  # [s] of the rows sent
         self._derivatives: dict[str, list[str]] = {}
         self._layout: tuple | None = None
 
     def flight_rows(self, fresh: pa.Table, segments) -> None:
         """Send the rows of the flight table added since the last call, and the new
-        segments."""
+        segments: their entries in the segment log and the manoeuvre strip."""
         table = fresh
         start = schema.table_metadata(table).get(schema.META_START_TIME) or {}
         timebase = Timebase(start.get("unix_ns"))
         controls = controls_of(table)
         if fresh.num_rows:
-            indexes = timebase.columns(fresh.column("time").to_numpy())
+            seconds = fresh.column("time").to_numpy()
+            self._span = (seconds[0] if self._span is None else self._span[0], seconds[-1])
+            indexes = timebase.columns(seconds)
             for name in table.column_names[1:]:
                 send_scalars(self.recording, paths.signal(name, controls), indexes,
                              as_float_array(fresh.column(name)))
-        for row in segments.itertuples():
-            label = f"{row.kind}:{row.axis}@{row.t_start:.2f}"
-            if label in self._segments:
-                continue
-            self._segments.add(label)
-            self.recording.set_time(FLIGHT_TIME, duration=float(row.t_start))
-            self.recording.log(paths.SEGMENT_LOG, rr.TextLog(
-                f"{row.kind} on {row.axis}: input {row.t_start:.2f}-{row.t_end:.2f} s, "
-                f"analysed to {row.analysis_end:.2f} s", level="INFO"))
+        labels = [f"{row.kind}:{row.axis}@{row.t_start:.2f}" for row in segments.itertuples()]
+        new = [label not in self._segments for label in labels]
+        if any(new) and self._span is not None:  # segments come after rows
+            self._segments.update(labels)
+            units = {name: schema.unit_of(table, name) for name in table.column_names[1:]}
+            found = check_segments(segments[new], np.array(self._span), "live segments",
+                                   controls, units)
+            send_log(self.recording, found, timebase)
+            self._manoeuvres += found
+            # the strip to the latest analysis end: a manoeuvre reported later may start
+            # before the end of the table sent so far
+            span = (self._span[0], max(m.analysis_end for m in self._manoeuvres))
+            self._lanes = send_lanes(self.recording, self._manoeuvres, timebase, span, controls)
         self._send_layout(table)
 
     def estimated(self, estimate: Estimated) -> None:
@@ -109,13 +121,13 @@ class RerunStream:
                     if name in table.column_names}
         key = (tuple(table.column_names), tuple((o, len(n)) for o, n in
                                                 self._derivatives.items()),
-               bool(self._segments))
+               tuple(self._lanes))
         if key == self._layout:
             return
         self._layout = key
         contents = Contents(signals=table.column_names[1:],
                             groups=paths.signal_groups(controls),
-                            lanes=sorted({label.split("@")[0] for label in self._segments}),
+                            lanes=self._lanes,
                             derivatives=dict(self._derivatives))
         self.recording.send_blueprint(blueprint(contents))
 

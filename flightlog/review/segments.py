@@ -53,21 +53,36 @@ def send_segments(recording: rr.RecordingStream, manoeuvres: list[Manoeuvre],
     ``controls``, then the others, then ``trim``)."""
     if not manoeuvres:
         return []
+    send_log(recording, manoeuvres, timebase)
+    return send_lanes(recording, manoeuvres, timebase, span, controls)
+
+
+def send_log(recording: rr.RecordingStream, manoeuvres: list[Manoeuvre],
+             timebase: Timebase) -> None:
+    """The segment log's entries of ``manoeuvres``: each one's start and end."""
     seconds, texts = log_entries(manoeuvres)
     recording.send_columns(paths.SEGMENT_LOG, indexes=timebase.columns(seconds),
                            columns=rr.TextLog.columns(text=texts, level=["INFO"] * len(texts)),
                            strict=True)
+
+
+def send_lanes(recording: rr.RecordingStream, manoeuvres: list[Manoeuvre],
+               timebase: Timebase, span: tuple[float, float],
+               controls: tuple[str, ...] = CONTROLS) -> list[str]:
+    """The indicator and the manoeuvre strip's states of every lane of ``manoeuvres``; return
+    the lanes in the order of :func:`send_segments`. Sent again with more manoeuvres, a lane's
+    states at each earlier breakpoint are logged anew, so the later ones win."""
     lanes = sorted({m.lane for m in manoeuvres}, key=lambda lane: _lane_order(lane, controls))
     for lane in lanes:
         entity = paths.indicator(lane)
-        breaks, levels = indicator([m for m in manoeuvres if m.lane == lane], span)
+        on_lane = [m for m in manoeuvres if m.lane == lane]
+        breaks, levels = indicator(on_lane, span)
         send_scalars(recording, entity, timebase.columns(breaks), levels)
         recording.log(entity, rr.SeriesLines(names=f"{lane} manoeuvre",
                                              interpolation_mode="StepAfter",
                                              colors=paths.series_color(lane, controls)),
                       static=True, strict=True)
-        _send_states(recording, lane, [m for m in manoeuvres if m.lane == lane], timebase,
-                     span, paths.series_color(lane, controls))
+        _send_states(recording, lane, on_lane, timebase, span, paths.series_color(lane, controls))
     return lanes
 
 
