@@ -23,11 +23,11 @@ from flightlog.campaign.schedule import (
     campaign_truth,
     fit_schedules,
     schedule_campaign,
-    schedule_entity,
     schedule_points,
     schedule_table,
     truth_errors,
 )
+from flightlog.campaign.schedule_review import COLOR_KEY, schedule_entity
 from flightlog.errors import FlightLogError
 from flightlog.estimation import COLUMNS
 from flightlog.sim.recording import write_truth
@@ -263,20 +263,41 @@ def test_command_writes_csv_plot_and_review(tmp_path):
     estimates = table[(table["kind"] == "estimate") & (table["derivative"] == "X_u")]
     assert_allclose(values, estimates["value"])
 
-    reader = RrdReader(out["s.rrd"])
+    views, timelines = schedule_views(out["s.rrd"])
+    assert timelines == ["V [cm/s]"]
+    assert views["schedules"]["space_origin"] == ["/docs/schedules"]
+    for name, entity in (("X_u", schedule_entity("X_u")), ("M_q", schedule_entity("M_q"))):
+        # as in review: the unit and the colours in the title, no legend, x over every flown
+        # speed, y over everything drawn
+        view = views[f"{name} [1/s]: {COLOR_KEY}"]
+        assert view["space_origin"] == [entity]
+        assert view["PlotLegend:visible"] == [False]
+        assert view["TimeAxis:view_range"] == [{"start": round(100 * X.min()),
+                                                "end": round(100 * X.max())}]
+        drawn = table[table["derivative"] == name][["value", "lower", "upper"]].to_numpy()
+        (low, high), = view["ScalarAxis:range"]
+        assert low < np.nanmin(drawn) and np.nanmax(drawn) < high
+        assert (high - low) < 1.5 * (np.nanmax(drawn) - np.nanmin(drawn))
+
+
+def schedule_views(path) -> tuple[dict[str, dict], list[str]]:
+    """The recording's views by name (origin and the properties their blueprint sets), and
+    the time panel's timeline."""
+    reader = RrdReader(path)
     (blueprint,) = reader.blueprints()
-    views, timelines = {}, []
+    parts, timelines = {}, []
     for chunk in reader.stream(store=blueprint).to_chunks():
         batch = chunk.to_record_batch()
-        if "ViewBlueprint:display_name" in batch.schema.names:
-            name = batch.column("ViewBlueprint:display_name").to_pylist()[0][0]
-            views[name] = batch.column("ViewBlueprint:space_origin").to_pylist()[0][0]
+        entity = str(chunk.entity_path)
         if "TimePanelBlueprint:timeline" in batch.schema.names:
             timelines += batch.column("TimePanelBlueprint:timeline").to_pylist()[0]
-    assert views["X_u [1/s]"] == entity
-    assert views["M_q [1/s]"] == schedule_entity("M_q")
-    assert views["schedules"] == "/docs/schedules"
-    assert timelines == ["V [cm/s]"]
+        if entity.startswith("/view/"):
+            view = parts.setdefault(entity.split("/")[2], {})
+            for name in batch.schema.names:
+                if ":" in name and not name.startswith("rerun."):
+                    view[name.split(":", 1)[1] if "ViewBlueprint" in name else name] = \
+                        batch.column(name).to_pylist()[0]
+    return {v["display_name"][0]: v for v in parts.values() if "display_name" in v}, timelines
 
 
 def test_command_help_names_the_smoother_and_the_conditions_agree():

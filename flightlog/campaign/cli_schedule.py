@@ -57,12 +57,8 @@ def schedule_command(campaign: Path, output: Path, against: str, names: str | No
     is the posterior 95 % interval of the schedule.
     """
     from flightlog.atomic import write_csv
-    from flightlog.campaign.schedule import (
-        plot_schedules,
-        schedule_campaign,
-        summary,
-        write_schedule_review,
-    )
+    from flightlog.campaign.schedule import plot_schedules, schedule_campaign, summary
+    from flightlog.campaign.schedule_review import write_schedule_review
     from flightlog.errors import FlightLogError
 
     if output.suffix.lower() != ".csv":
