@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 from numpy.testing import assert_allclose
+from recordings import blueprint_views
 from rerun.chunk import RrdReader
 
 from flightlog.campaign import cli_schedule
@@ -263,7 +264,7 @@ def test_command_writes_csv_plot_and_review(tmp_path):
     estimates = table[(table["kind"] == "estimate") & (table["derivative"] == "X_u")]
     assert_allclose(values, estimates["value"])
 
-    views, timelines = schedule_views(out["s.rrd"])
+    views, timelines = blueprint_views(out["s.rrd"])
     assert timelines == ["V [cm/s]"]
     assert views["schedules"]["space_origin"] == ["/docs/schedules"]
     for name, entity in (("X_u", schedule_entity("X_u")), ("M_q", schedule_entity("M_q"))):
@@ -278,26 +279,6 @@ def test_command_writes_csv_plot_and_review(tmp_path):
         (low, high), = view["ScalarAxis:range"]
         assert low < np.nanmin(drawn) and np.nanmax(drawn) < high
         assert (high - low) < 1.5 * (np.nanmax(drawn) - np.nanmin(drawn))
-
-
-def schedule_views(path) -> tuple[dict[str, dict], list[str]]:
-    """The recording's views by name (origin and the properties their blueprint sets), and
-    the time panel's timeline."""
-    reader = RrdReader(path)
-    (blueprint,) = reader.blueprints()
-    parts, timelines = {}, []
-    for chunk in reader.stream(store=blueprint).to_chunks():
-        batch = chunk.to_record_batch()
-        entity = str(chunk.entity_path)
-        if "TimePanelBlueprint:timeline" in batch.schema.names:
-            timelines += batch.column("TimePanelBlueprint:timeline").to_pylist()[0]
-        if entity.startswith("/view/"):
-            view = parts.setdefault(entity.split("/")[2], {})
-            for name in batch.schema.names:
-                if ":" in name and not name.startswith("rerun."):
-                    view[name.split(":", 1)[1] if "ViewBlueprint" in name else name] = \
-                        batch.column(name).to_pylist()[0]
-    return {v["display_name"][0]: v for v in parts.values() if "display_name" in v}, timelines
 
 
 def test_command_help_names_the_smoother_and_the_conditions_agree():

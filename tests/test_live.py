@@ -20,6 +20,7 @@ import pyarrow as pa
 import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
+from recordings import blueprint_views
 from rerun.chunk import RrdReader
 from scipy.ndimage import median_filter
 
@@ -132,11 +133,27 @@ def test_watch_estimates_each_manoeuvre_of_a_flight_being_written(tmp_path):
     assert inside.all(), both.loc[~inside, ["segment", "derivative", "method"]]
     assert "3211:theta1c" not in made["input"].iloc[:120].tolist()  # theta1s first
     assert rrd.exists() and not rrd.with_name(".live.rrd.part").exists()
-    entities = {str(e) for e in RrdReader(rrd).stream().collect().schema().entity_paths()}
-    assert "/signals/states/q" in entities
-    assert "/derivatives/M/M_q/rbfn" in entities and "/derivatives/M/M_q/ols" in entities
-    # the manoeuvre strip of `review`, as each manoeuvre was reported
     store = RrdReader(rrd).stream().collect()
+    entities = {str(e) for e in store.schema().entity_paths()}
+    assert "/signals/states/q" in entities
+    assert {f"/derivatives/M/M_q/{child}" for child in ("mean", "ci", "ols", "ols_ci")} \
+        <= entities  # review's children of a derivative
+    # review's layout: every signal plot from the record's start, a tab per output whose
+    # panels name their unit and hold every estimate drawn
+    views, _ = blueprint_views(rrd)
+    controls = views["controls [rad]: theta0 blue, theta1s orange, theta1c green, theta0tr red"]
+    assert controls["TimeAxis:view_range"] == [{"start": 0, "end": 0}]  # first row to cursor
+    context = datafusion.SessionContext()  # the colours the title names: theta1s orange
+    style = store.reader(index=None, contents="/signals/controls/theta1s",
+                         ctx=context).to_arrow_table()
+    assert style.column("/signals/controls/theta1s:SeriesLines:colors").to_pylist() == [
+        [0xFF7F0EFF]]
+    m_q = views["M_q [1/s]"]
+    assert m_q["space_origin"] == ["/derivatives/M/M_q"]
+    (low, high), = m_q["ScalarAxis:range"]
+    drawn = made[made["derivative"] == "M_q"][["value", "ci_low", "ci_high"]].to_numpy()
+    assert low < drawn.min() and drawn.max() < high
+    # the manoeuvre strip of `review`, as each manoeuvre was reported
     for axis in ("theta1s", "theta1c"):
         (row,) = found[(found["kind"] == "3211") & (found["axis"] == axis)].itertuples()
         times, states = strip_states(store, f"/segments/state/{axis}")

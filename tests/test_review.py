@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pytest
+import recordings
 import rerun as rr
 from numpy.testing import assert_allclose, assert_array_equal
 from rerun.chunk import RrdReader
@@ -379,26 +380,10 @@ def test_fits_beside_measured(tmp_path):
 # --- layout ----------------------------------------------------------------------------------
 
 def blueprint_views(path: Path) -> dict[str, dict]:
-    """The recording's time-series and other views by name: origin, kind, and the time
-    ranges, legend and y axis their blueprint sets."""
-    reader = RrdReader(path)
-    (blueprint,) = reader.blueprints()
-    assert blueprint.application_id == "flightlog"
-    parts: dict[str, dict] = {}
-    for chunk in reader.stream(store=blueprint).to_chunks():
-        batch = chunk.to_record_batch()
-        entity = str(chunk.entity_path)
-        if not entity.startswith("/view/"):
-            if "TimePanelBlueprint:timeline" in batch.schema.names:
-                assert batch.column("TimePanelBlueprint:timeline").to_pylist()[0] == \
-                    ["flight_time"]
-            continue
-        view = parts.setdefault(entity.split("/")[2], {})
-        for name in batch.schema.names:
-            if ":" in name and not name.startswith("rerun."):
-                view[name.split(":", 1)[1] if "ViewBlueprint" in name else name] = \
-                    batch.column(name).to_pylist()[0]
-    return {v["display_name"][0]: v for v in parts.values() if "display_name" in v}
+    """The recording's views by name; its time panel on ``flight_time``."""
+    views, timelines = recordings.blueprint_views(path)
+    assert set(timelines) == {"flight_time"}
+    return views
 
 
 def test_blueprint_saved_with_the_recording(tmp_path):

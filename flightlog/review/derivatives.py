@@ -40,7 +40,8 @@ def interval_name(method: str) -> str:
     return "ci" if method == "rbfn" else f"{method}_ci"
 
 
-def _label(name: str, unit: str) -> str:
+def label(name: str, unit: str) -> str:
+    """A plot or series name with its unit, ``X_u [1/s]``."""
     return f"{name} [{unit}]" if unit else name
 
 
@@ -78,7 +79,7 @@ def send_derivatives(recording: rr.RecordingStream, frame: pd.DataFrame | None,
             seconds, values = traces[name]
             kept, kept_values = break_at_jumps(*decimate(seconds, values, step))
             send_scalars(recording, entity, timebase.columns(kept), kept_values)
-            recording.log(entity, rr.SeriesLines(names=_label(name, unit), colors=TRACE_COLOR),
+            recording.log(entity, rr.SeriesLines(names=label(name, unit), colors=TRACE_COLOR),
                           static=True, strict=True)
             covered = (float(seconds.min()), float(seconds.max()))
             if "rbfn" not in set(rows["method"]):
@@ -97,7 +98,7 @@ def send_derivatives(recording: rr.RecordingStream, frame: pd.DataFrame | None,
                           if np.isfinite(traces[name][1]).any() else [])
         if per_segment:
             shown += [*described_rows(frame, name)]
-        panels[name] = Panel(_label(name, unit), y_range(shown))
+        panels[name] = Panel(label(name, unit), y_range(shown))
     for index, row in enumerate(table_rows):  # the table: one row per derivative and method
         recording.set_time(paths.TABLE_ROW, sequence=index)
         recording.log(paths.DERIVATIVE_TABLE, row, strict=True)
@@ -139,8 +140,8 @@ def _send_per_segment(recording: rr.RecordingStream, entity: str, rows: pd.DataF
         base = f"{entity}/{per_segment_name(row.method)}/{paths.part(str(row.segment))}"
         indexes = timebase.columns(np.array([row.t_start, row.analysis_end]))
         send_scalars(recording, base, indexes, np.full(2, row.value))
-        label = f"segment {row.segment} ({row.method})"
-        recording.log(base, rr.SeriesLines(names=_label(label, unit),
+        name = f"segment {row.segment} ({row.method})"
+        recording.log(base, rr.SeriesLines(names=label(name, unit),
                                            colors=ESTIMATE_COLORS.get(row.method,
                                                                       (214, 39, 40))),
                       static=True, strict=True)
@@ -161,20 +162,26 @@ def _send_estimate(recording: rr.RecordingStream, entity: str, method: str,
                    estimate: tuple[float, float, float], unit: str, timebase: Timebase,
                    covered: tuple[float, float]) -> None:
     value, low, high = estimate
-    color = ESTIMATE_COLORS.get(method, (214, 39, 40))
+    line, band = estimate_styles(method, unit)
     target = f"{entity}/{estimate_name(method)}"
     indexes = timebase.columns(np.array(covered))
     send_scalars(recording, target, indexes, np.full(2, value))
-    recording.log(target, rr.SeriesLines(names=_label(f"{estimate_name(method)} ({method})",
-                                                      unit), colors=color),
-                  static=True, strict=True)
+    recording.log(target, line, static=True, strict=True)
     if math.isfinite(low) or math.isfinite(high):
         target = f"{entity}/{interval_name(method)}"
         send_scalars(recording, target, indexes, np.tile([low, high], (2, 1)))
-        pale = INTERVAL_COLORS.get(method, INTERVAL_COLOR)
-        recording.log(target, rr.SeriesLines(names=[f"ci_low ({method})", f"ci_high ({method})"],
-                                             colors=[pale, pale]),
-                      static=True, strict=True)
+        recording.log(target, band, static=True, strict=True)
+
+
+def estimate_styles(method: str, unit: str) -> tuple[rr.SeriesLines, rr.SeriesLines]:
+    """The styles of ``method``'s estimate (its colour) and of its interval (pale), as on
+    the children :func:`estimate_name` and :func:`interval_name` of a derivative."""
+    line = rr.SeriesLines(names=label(f"{estimate_name(method)} ({method})", unit),
+                          colors=ESTIMATE_COLORS.get(method, (214, 39, 40)))
+    pale = INTERVAL_COLORS.get(method, INTERVAL_COLOR)
+    band = rr.SeriesLines(names=[f"ci_low ({method})", f"ci_high ({method})"],
+                          colors=[pale, pale])
+    return line, band
 
 
 def _properties(row: pd.Series, unit: str) -> rr.AnyValues:
@@ -215,13 +222,13 @@ def send_fits(recording: rr.RecordingStream, table: pa.Table, fits: dict[str, di
         entity = paths.fit(output, "measured")
         kept, measured = decimate(time, as_float_array(table.column(output)), step)
         send_scalars(recording, entity, timebase.columns(kept), measured)
-        recording.log(entity, rr.SeriesLines(names=_label(f"{output} measured", unit),
+        recording.log(entity, rr.SeriesLines(names=label(f"{output} measured", unit),
                                              colors=MEASURED_COLOR), static=True, strict=True)
         for model, (seconds, values) in models.items():
             entity = paths.fit(output, model)
             kept, predicted = break_at_jumps(*decimate(seconds, values, step))
             send_scalars(recording, entity, timebase.columns(kept), predicted)
-            recording.log(entity, rr.SeriesLines(names=_label(f"{output} {model}", unit),
+            recording.log(entity, rr.SeriesLines(names=label(f"{output} {model}", unit),
                                                  colors=ESTIMATE_COLORS.get(model, TRACE_COLOR)),
                           static=True, strict=True)
     return list(fits)

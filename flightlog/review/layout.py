@@ -50,7 +50,9 @@ class Contents:
     derivatives: dict[str, list[str]] = field(default_factory=dict)
     panels: dict[str, Any] = field(default_factory=dict)  # derivative -> title and y range
     units: dict[str, str] = field(default_factory=dict)  # of the fitted outputs
-    span: tuple[float, float] | None = None  # [s] of the record: each plot's time axis
+    # [s] of the record: each plot's time axis; an end of None is the time cursor (a live
+    # session: the record so far)
+    span: tuple[float, float | None] | None = None
     fits: list[str] = field(default_factory=list)
     documents: list[str] = field(default_factory=list)
     responses: list[str] = field(default_factory=list)  # frequency responses, by name
@@ -76,12 +78,20 @@ def _indicator_view(contents: Contents, trim: bool = True) -> list[rrb.View]:
     if not contents.lanes:
         return []
     shown = [paths.manoeuvre_state(lane) for lane in contents.lanes if trim or lane != "trim"]
-    axis = None
-    if contents.span is not None:
-        start, end = (rrb.TimeRangeBoundary.absolute(seconds=t) for t in contents.span)
-        axis = rrb.TimeAxis(view_range=rrb.TimeRange(start=start, end=end), zoom_lock=False)
     return [rrb.StateTimelineView(name=INDICATOR_TITLE, origin="/segments/state",
-                                  contents=shown, time_ranges=WHOLE_RECORD, time_view=axis)]
+                                  contents=shown, time_ranges=WHOLE_RECORD,
+                                  time_view=_time_axis(contents))]
+
+
+def _time_axis(contents: Contents) -> rrb.TimeAxis | None:
+    """The time axis over ``contents.span`` (zoomable), or None without a span."""
+    if contents.span is None:
+        return None
+    first, last = contents.span
+    start = rrb.TimeRangeBoundary.absolute(seconds=first)
+    end = (rrb.TimeRangeBoundary.cursor_relative(seconds=0.0) if last is None
+           else rrb.TimeRangeBoundary.absolute(seconds=last))
+    return rrb.TimeAxis(view_range=rrb.TimeRange(start=start, end=end), zoom_lock=False)
 
 
 def _plot(contents: Contents, name: str, origin: str, shown: list[str] | None = None, *,
@@ -89,13 +99,9 @@ def _plot(contents: Contents, name: str, origin: str, shown: list[str] | None = 
           ) -> rrb.TimeSeriesView:
     """A time series plot of the whole record: all its data, its time axis from the first
     sample to the last (the reader may zoom), the legend placed."""
-    axis_x = None
-    if contents.span is not None:
-        start, end = (rrb.TimeRangeBoundary.absolute(seconds=t) for t in contents.span)
-        axis_x = rrb.TimeAxis(view_range=rrb.TimeRange(start=start, end=end), zoom_lock=False)
     return rrb.TimeSeriesView(name=name, origin=origin, contents=shown or "$origin/**",
-                              time_ranges=WHOLE_RECORD, axis_x=axis_x, plot_legend=legend,
-                              axis_y=axis_y)
+                              time_ranges=WHOLE_RECORD, axis_x=_time_axis(contents),
+                              plot_legend=legend, axis_y=axis_y)
 
 
 def _derivative_view(contents: Contents, output: str, name: str) -> rrb.TimeSeriesView:

@@ -195,16 +195,23 @@ def _send_signals(recording: rr.RecordingStream, table: pa.Table, time: np.ndarr
         entity = paths.signal(column, controls)
         values = series.decimate(time, as_float_array(table.column(column)), step)[1]
         send_scalars(recording, entity, indexes, values)
-        described = schema.field_metadata(table, column)
-        unit = described.get("unit", "")
-        color = paths.series_color(column, controls)
-        style = rr.SeriesLines(names=f"{column} [{unit}]" if unit else column,
-                               colors=color)
-        extra = [rr.AnyValues(**described)] if described else []
-        recording.log(entity, style, *extra, static=True, strict=True)
+        unit = send_signal_style(recording, table, column, controls)
         if entity.startswith("/signals/other/"):
             other_units[column] = unit
     return names, other_units
+
+
+def send_signal_style(recording: rr.RecordingStream, table: pa.Table, column: str,
+                      controls: tuple[str, ...]) -> str:
+    """The static style of ``column``'s series (its name with the unit, its colour) and its
+    field metadata; return its unit."""
+    described = schema.field_metadata(table, column)
+    unit = described.get("unit", "")
+    style = rr.SeriesLines(names=f"{column} [{unit}]" if unit else column,
+                           colors=paths.series_color(column, controls))
+    extra = [rr.AnyValues(**described)] if described else []
+    recording.log(paths.signal(column, controls), style, *extra, static=True, strict=True)
+    return unit
 
 
 def _send_documents(recording: rr.RecordingStream, table: pa.Table, metadata: dict,
