@@ -28,12 +28,11 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 from sklearn.base import clone
-from sklearn.metrics.pairwise import euclidean_distances
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_array, check_is_fitted
 
 from estimator.identifiability import assess_identifiability
-from estimator.rbfn import CHUNK_ROWS, RBFN, gaussian_units
+from estimator.rbfn import CHUNK_ROWS, RBFN, gaussian_units, squared_distances
 from estimator.result import DerivativeTable
 from estimator.ridge import ridge_solve
 from estimator.uncertainty import block_counts, block_length, cell_edges, normal_interval
@@ -125,7 +124,7 @@ def _rbfn_traces(model: RBFN, X: np.ndarray, deltas: np.ndarray):
     for start in range(0, len(X), CHUNK_ROWS):
         rows = slice(start, start + CHUNK_ROWS)
         z = (X[rows] - model.mean_) / model.scale_
-        sq = euclidean_distances(z, model.centers_, squared=True)
+        sq = squared_distances(z, model.centers_)
         units = gaussian_units(sq, model.widths_)
         for j in range(d):
             h = steps[j]
@@ -165,7 +164,9 @@ def _rbfn_bootstrap(model: RBFN, X, Y, mean_design, n_resamples, block, rng):
     grams = np.empty((len(edges) - 1, n_design, n_design))
     rhs = np.empty((len(edges) - 1, n_design, n_out))
     for c, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
-        design = model.design_matrix(X[lo:hi])
+        # the rows of design_matrix, without its input checks on every cell
+        design = model._design((X[lo:hi] - model.mean_) / model.scale_, model.centers_,
+                               model.widths_)
         grams[c] = design.T @ design
         rhs[c] = design.T @ Y[lo:hi]
     counts = block_counts(len(edges) - 1, round(block / cell), n_resamples, rng)

@@ -37,7 +37,6 @@ from numbers import Integral, Real
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.cluster import KMeans
-from sklearn.metrics.pairwise import euclidean_distances
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted, validate_data
 
@@ -68,6 +67,33 @@ def _fold_blocks(n_samples: int) -> list[tuple[int, int, int]]:
     n_blocks = min(n_samples, CV_FOLDS * CV_BLOCKS_PER_FOLD)
     edges = np.arange(n_blocks + 1) * n_samples // n_blocks
     return [(b % CV_FOLDS, edges[b], edges[b + 1]) for b in range(n_blocks)]
+
+
+def squared_distances(z: np.ndarray, centers: np.ndarray) -> np.ndarray:
+    """Squared distances of every standardized input to every centre.
+
+    ``sklearn.metrics.pairwise.euclidean_distances(z, centers, squared=True)`` on float64,
+    step for step without its input checks: they cost about a millisecond a call, and a fit
+    with its bootstrap makes some 400 calls on checked arrays, half of its time.
+    ``tests/test_live.py`` checks that both agree bit for bit (the live fit is what
+    needs the speed).
+
+    Parameters
+    ----------
+    z : ndarray of shape (n_samples, n_features)
+        Standardized inputs, float64. [-]
+    centers : ndarray of shape (n_units, n_features)
+        Centres, float64. [-]
+
+    Returns
+    -------
+    ndarray of shape (n_samples, n_units)
+        ``|z_i - c_j|^2``, at least 0. [-]
+    """
+    distances = -2 * (z @ centers.T)
+    distances += np.einsum("ij,ij->i", z, z)[:, None]
+    distances += np.einsum("ij,ij->i", centers, centers)[None, :]
+    return np.maximum(distances, 0, out=distances)
 
 
 def gaussian_units(sq_distance: np.ndarray, widths: np.ndarray) -> np.ndarray:
@@ -105,7 +131,7 @@ def nearest_center_widths(centers: np.ndarray, n_neighbors: int = 2) -> np.ndarr
     """
     if len(centers) < 2:
         return np.ones(len(centers))
-    sq = euclidean_distances(centers, squared=True)
+    sq = squared_distances(centers, centers)
     np.fill_diagonal(sq, np.inf)
     k = min(n_neighbors, len(centers) - 1)
     nearest = np.sort(sq, axis=1)[:, :k]
@@ -237,8 +263,11 @@ class RBFN(RegressorMixin, BaseEstimator):
         X = validate_data(self, X, reset=False)
         return self._design((X - self.mean_) / self.scale_, self.centers_, self.widths_)
 
-    def _design(self, z: np.ndarray, centers: np.ndarray, widths: np.ndarray) -> np.ndarray:
-        sq = euclidean_distances(z, centers, squared=True)
+    def _design(self, z: np.ndarray, centers: np.ndarray, widths: np.ndarray,
+                sq: np.ndarray | None = None) -> np.ndarray:
+        """Design rows of standardized inputs ``z``; ``sq`` their squared distances to
+        ``centers`` where already known."""
+        sq = squared_distances(z, centers) if sq is None else sq
         parts = [np.ones((len(z), 1))]
         if self.basis == "augmented":
             parts.append(z)
@@ -246,18 +275,22 @@ class RBFN(RegressorMixin, BaseEstimator):
         return np.hstack(parts)
 
     def _fold_grams(self, z: np.ndarray, y: np.ndarray, centers: np.ndarray,
-                    widths: np.ndarray):
-        """Gram matrices ``Z^T Z``, ``Z^T y`` and ``y^T y`` of each cross-validation fold."""
+                    candidates: list[np.ndarray]):
+        """Gram matrices ``Z^T Z``, ``Z^T y`` and ``y^T y`` of each cross-validation fold,
+        the first two for each of the candidate widths (indexed ``[candidate, fold]``); the
+        distances to the centres are computed once for all candidates."""
         p = self.n_tail_ + len(centers)
-        grams = np.zeros((CV_FOLDS, p, p))
-        rhs = np.zeros((CV_FOLDS, p, y.shape[1]))
+        grams = np.zeros((len(candidates), CV_FOLDS, p, p))
+        rhs = np.zeros((len(candidates), CV_FOLDS, p, y.shape[1]))
         yy = np.zeros((CV_FOLDS, y.shape[1]))
         for k, lo, hi in _fold_blocks(len(z)):
             for start in range(lo, hi, CHUNK_ROWS):
                 rows = slice(start, min(start + CHUNK_ROWS, hi))
-                design = self._design(z[rows], centers, widths)
-                grams[k] += design.T @ design
-                rhs[k] += design.T @ y[rows]
+                sq = squared_distances(z[rows], centers)
+                for c, widths in enumerate(candidates):
+                    design = self._design(z[rows], centers, widths, sq)
+                    grams[c, k] += design.T @ design
+                    rhs[c, k] += design.T @ y[rows]
                 yy[k] += (y[rows] ** 2).sum(axis=0)
         return grams, rhs, yy
 
@@ -338,8 +371,11 @@ class RBFN(RegressorMixin, BaseEstimator):
         for n_units in sorted({min(h, distinct) for h in unit_counts}):
             centers = KMeans(n_clusters=n_units, n_init=1,
                              random_state=rng).fit(sample).cluster_centers_
-            for scale, widths in self._width_candidates(centers):
-                grams, rhs_k, yy_k = self._fold_grams(z, y2, centers, widths)
+            candidates = self._width_candidates(centers)
+            all_grams, all_rhs, yy_k = self._fold_grams(z, y2, centers,
+                                                        [w for _, w in candidates])
+            for (scale, widths), grams, rhs_k in zip(candidates, all_grams, all_rhs,
+                                                     strict=True):
                 gram, rhs, yy = grams.sum(axis=0), rhs_k.sum(axis=0), yy_k.sum(axis=0)
                 if self.alpha == "cv" and n >= CV_FOLDS * CV_BLOCKS_PER_FOLD:
                     alpha, score = blocked_cv_ridge(grams, rhs_k, yy_k, self.n_tail_, relative)
