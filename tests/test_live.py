@@ -23,13 +23,16 @@ from mcap.writer import CompressionType, Writer
 from recordings import blueprint_views
 from rerun.chunk import RrdReader
 from scipy.ndimage import median_filter
+from sklearn.metrics.pairwise import euclidean_distances
 
+from estimator.rbfn import squared_distances
 from flightlog import read_flight
 from flightlog.aircraft import load_aircraft
 from flightlog.channel_map import load_channel_map
 from flightlog.estimation import estimate_per_segment
+from flightlog.live import session as live_session
 from flightlog.live.follow import McapFollower
-from flightlog.live.session import FINAL_MARGIN, FIRST_MARGIN, LiveSession
+from flightlog.live.session import FINAL_MARGIN, FIRST_MARGIN, SEGMENT_EVERY, LiveSession
 from flightlog.mcap_writer import write_mcap
 from flightlog.segmentation import running_median, segment
 from flightlog.sim.flights import AMPLITUDE, fly
@@ -183,6 +186,16 @@ def test_running_median_equals_scipys_on_records_shorter_than_its_window():
                                           median_filter(values, size=size, mode=mode))
 
 
+@pytest.mark.parametrize("rows", [1, 7, 500])
+def test_network_distances_are_scikit_learns_bit_for_bit(rows):
+    # the live fit's fast path (estimator.rbfn.squared_distances) skips only the checks
+    rng = np.random.default_rng(rows)
+    z, centers = rng.normal(size=(rows, 10)), rng.normal(size=(60, 10))
+    centers[3] = z[0]  # a sample on a centre: a rounding below zero is clipped to 0
+    np.testing.assert_array_equal(squared_distances(z, centers),
+                                  euclidean_distances(z, centers, squared=True))
+
+
 def long_flight() -> pd.DataFrame:
     """110 s: five 3211s 20 s apart, longer than the segmenter's trailing window."""
     manoeuvres = [Manoeuvre(control, "3211", start, AMPLITUDE[control], pulse_width=0.5,
@@ -216,20 +229,28 @@ def watched_long_flight(tmp_path_factory):
     path, sink = folder / "live.mcap", Collected()
     session = LiveSession(path, load_channel_map(map_path), load_aircraft("bo105"),
                           interval=0.0, sinks=[sink])
+    windows = []  # what the segmenter was given, run by run
+
+    def segment_window(window, *args, **kwargs):
+        windows.append(window)
+        return segment(window, *args, **kwargs)
+
     pieces = 1100
-    with path.open("wb") as stream:
+    with pytest.MonkeyPatch.context() as patch, path.open("wb") as stream:
+        patch.setattr(live_session, "segment", segment_window)
+        patch.setattr(live_session, "EXTEND_EVERY", 0.0)  # each step: as fast as it may be
         for k in range(pieces):
             stream.write(data[len(data) * k // pieces:len(data) * (k + 1) // pieces])
             stream.flush()
             session.step()
             if k == pieces - 2:
                 before_end = session.live.rows(0)
-    session.step()
-    return before_end, session, sink.made, read_flight(whole, map_path)
+        session.step()
+    return before_end, session, sink.made, read_flight(whole, map_path), windows
 
 
 def test_live_table_grows_to_the_table_ingest_builds(watched_long_flight):
-    before_end, session, _, table = watched_long_flight
+    before_end, session, _, table, _ = watched_long_flight
     assert session.live.num_rows == table.num_rows == 22001
     assert session.table.equals(table)  # at the end: ingest's table, report and all
     # before the end, row by row as they became final: ingest's rows of the finished file
@@ -243,7 +264,7 @@ def test_live_table_grows_to_the_table_ingest_builds(watched_long_flight):
 
 
 def test_live_segments_are_the_offline_segments(watched_long_flight):
-    _, session, _, table = watched_long_flight
+    _, session, _, table, windows = watched_long_flight
     offline = segment(table)
     offline = offline[offline["kind"] == "3211"].reset_index(drop=True)
     assert len(offline) == 5
@@ -257,10 +278,15 @@ def test_live_segments_are_the_offline_segments(watched_long_flight):
                                   check_exact=False, rtol=2e-3)
     # the segmenter saw a trailing window, not the whole record, once the record was long
     assert session._settled > 60.0
+    # of the columns it reads; every SEGMENT_EVERY of record, and as each of the five
+    # windows closed (first and final estimates) and at the end
+    assert {tuple(w.column_names) for w in windows} == {
+        ("time", "p", "q", "r", "theta0", "theta1s", "theta1c", "theta0tr")}
+    assert len(windows) <= table.num_rows / session.live.rate / SEGMENT_EVERY + 2 * 5 + 1
 
 
 def test_live_estimates_equal_offline_within_their_intervals(watched_long_flight):
-    _, session, made, table = watched_long_flight
+    _, session, made, table, _ = watched_long_flight
     offline = segment(table)
     offline = offline[offline["kind"] == "3211"]
     expected = estimate_per_segment(table, offline, method="both")

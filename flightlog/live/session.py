@@ -4,11 +4,11 @@ Each :meth:`LiveSession.step` reads what the logger appended (:mod:`flightlog.li
 decodes it into the mapped signals and appends the rows of the flight table that became final
 (:mod:`flightlog.live.table`: the alignment and loads of ``flightlog ingest``, on the new
 samples only). The segmenter (:func:`flightlog.segmentation.segment`) runs on a trailing
-window of the table, from ``LOOKBACK`` before the earliest moment that may still belong to a
-manoeuvre not yet estimated: every ``interval`` seconds of wall time or ``SEGMENT_EVERY`` of
-record, and at once when the record reaches the moment a known manoeuvre's analysis window
-closes. Its cost is that of
-the window, not of the record. A manoeuvre is estimated
+window of the table (the columns it reads), from ``LOOKBACK`` before the earliest moment
+that may still belong to a manoeuvre not yet estimated: every ``SEGMENT_EVERY`` seconds of
+record (at most every ``interval`` of wall time), and at once when the record reaches the
+moment a known manoeuvre's analysis window closes. Its cost is that of the window, not of
+the record. A manoeuvre is estimated
 (:func:`flightlog.estimation.estimate_flight` on its rows and ``LEAD`` before them) twice: a
 **first** estimate by least squares (with ``method="both"``; else by the method asked) once
 the record is ``FIRST_MARGIN`` past its ``analysis_end``, and the **final** one, by the
@@ -39,7 +39,7 @@ import pyarrow as pa
 from threadpoolctl import threadpool_limits
 
 from estimator.recursive import RecursiveFourier
-from flightlog.aircraft import Aircraft
+from flightlog.aircraft import Aircraft, controls_of
 from flightlog.channel_map import ChannelMap, parse_field_path
 from flightlog.errors import ChannelMapError, FlightLogError
 from flightlog.estimation import (
@@ -76,11 +76,15 @@ LEAD = 5.0
 LOOKBACK = Thresholds().reference_window
 #: Without an input under way, the record older than this is decided. [s]
 OPEN_SPAN = 15.0
-#: The segmenter runs every ``interval`` of wall time, or this much record, whichever is
-#: first: faster than real time, a manoeuvre is found well before its window closes. [s]
-SEGMENT_EVERY = 1.0
-#: Wall time between updates of the table, unless a window is due to close. [s]
-EXTEND_EVERY = 0.1
+#: The segmenter runs every this much record (and ``interval`` of wall time at least apart):
+#: a manoeuvre is found within it of its input's end, well before its window closes
+#: (``Thresholds.settle_time`` later), whatever the pace. [s]
+SEGMENT_EVERY = 2.0
+#: The body rates the segmenter reads beside the controls (where they are quiet is a trim).
+SEGMENT_RATES = ("p", "q", "r")
+#: Wall time between updates of the table, unless a window is due to close (then at once,
+#: so this delays no estimate: only the rows the recursive estimate and the sinks see). [s]
+EXTEND_EVERY = 0.25
 #: Two detections of one input on one axis start less than this apart. [s]
 SAME_INPUT = 0.5
 RECURSIVE = "recursive"
@@ -240,7 +244,7 @@ class LiveSession:
             added = self.live.extend(self.topics, self.counts, finished=last)
         record = self.live.end_time
         if added and (now - self._segmented >= self.interval
-                      or record - self._segmented_record >= SEGMENT_EVERY) or (
+                      and record - self._segmented_record >= SEGMENT_EVERY) or (
                 record >= self._due) or last:
             self._segment()
         self._emit_done()
@@ -298,7 +302,7 @@ class LiveSession:
         if not self.live.started:
             return
         first = self.live.row_at(max(self._settled - LOOKBACK, 0.0))
-        window = self.live.rows(first)
+        window = self.live.rows(first, columns=self._segmented_columns())
         try:
             found = segment(window, self.thresholds, explain=True)
         except FlightLogError:
@@ -345,6 +349,11 @@ class LiveSession:
         self._due = min([t for t in closing if t > end], default=float("inf"))
         still_open = [m.row["t_start"] for m in pending] + open_from + [end - OPEN_SPAN]
         self._settled = max(self._settled, min(still_open))
+
+    def _segmented_columns(self) -> list[str]:
+        """The columns the segmenter reads: time, the controls, and the body rates that
+        tell a trim."""
+        return ["time", *controls_of(self.live.rows(0, 0)), *SEGMENT_RATES]
 
     def _manoeuvre(self, row: dict) -> Manoeuvre:
         """The known manoeuvre ``row`` is a detection of (its row updated), or a new one."""

@@ -240,11 +240,18 @@ class LiveTable:
             return np.empty((0, len(self.schema)))
         return pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
 
-    def rows(self, start: int, stop: int | None = None) -> pa.Table:
-        """Rows ``start`` to ``stop - 1`` as a flight table (the first table's metadata)."""
+    def rows(self, start: int, stop: int | None = None,
+             columns: list[str] | None = None) -> pa.Table:
+        """Rows ``start`` to ``stop - 1`` as a flight table (the first table's metadata),
+        of all columns or of ``columns`` (in the table's order)."""
         values = self.values(start, stop)
-        arrays = [float_column(values[:, index]) for index in range(values.shape[1])]
-        return pa.Table.from_arrays(arrays, schema=self.schema)
+        names = self.schema.names
+        chosen = range(len(names)) if columns is None else [
+            index for index, name in enumerate(names) if name in columns]
+        schema = pa.schema([self.schema.field(index) for index in chosen],
+                           metadata=self.schema.metadata)
+        return pa.Table.from_arrays([float_column(values[:, index]) for index in chosen],
+                                    schema=schema)
 
     def finish(self, topics: dict[str, TopicBlocks], counts: dict[str, int]) -> pa.Table:
         """The flight table of the whole record as ``flightlog ingest`` builds it, with its

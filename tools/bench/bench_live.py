@@ -8,8 +8,9 @@ moment the last sample of its analysis window was written; at 1x and ``--speedup
 of its first rows (least squares, as the window closes) and of its RBFN rows (the final
 estimate, a second of record after the window).
 Throughput: the logger layout (700 messages/s) at the pace that makes ``--rate`` messages/s,
-over ``--minutes`` of flight; the watcher's CPU time over its wall time, and its peak
-resident memory.
+over ``--minutes`` of flight; the watcher's CPU time while it follows the file (from the
+first write to its exit: its start-up, the imports, is ``startup_cpu_s`` beside) over that
+wall time, and its peak resident memory.
 
     python -m tools.bench.bench_live [--speedup 10] [--rate 5000] [--minutes 5] [--quick]
 """
@@ -61,6 +62,7 @@ def watched(frame: pd.DataFrame, folder: Path, pace: float) -> dict:
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     watch.stderr.readline()  # "watching ...": set up, waiting for the file
     started = time.time()
+    startup = process_cpu(watch.pid)
     write_mcap(frame["time"].to_numpy(), signals, path, pace=pace)
     written = time.time()
     watch.wait(timeout=600)
@@ -75,13 +77,20 @@ def watched(frame: pd.DataFrame, folder: Path, pace: float) -> dict:
         return emitted - (started + first["analysis_end"] / pace)
 
     first, rbfn = latency(made), latency(made[made["method"] == "rbfn"])
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime) - startup
     return {"pace": pace, "messages_per_s": sum(t.rate_hz for t in LOGGER_TOPICS) * pace,
             "flight_s": float(frame["time"].iloc[-1]), "manoeuvres": len(first),
             "first_median_s": float(first.median()), "first_max_s": float(first.max()),
             "rbfn_median_s": float(rbfn.median()), "rbfn_max_s": float(rbfn.max()),
-            "cpu_cores": cpu / (finished - started), "after_last_write_s": finished - written,
+            "startup_cpu_s": startup, "cpu_cores": cpu / (finished - started),
+            "after_last_write_s": finished - written,
             "peak_mb": after.ru_maxrss / 1024}
+
+
+def process_cpu(pid: int) -> float:
+    """CPU time a running process has used so far (user and system, Linux). [s]"""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def main() -> None:
