@@ -28,7 +28,7 @@ from flightlog.campaign.schedule import (
     schedule_table,
     truth_errors,
 )
-from flightlog.campaign.schedule_review import COLOR_KEY, schedule_entity
+from flightlog.campaign.schedule_review import COLOR_KEY, X_MARGIN, schedule_entity
 from flightlog.errors import FlightLogError
 from flightlog.estimation import COLUMNS
 from flightlog.sim.recording import write_truth
@@ -273,8 +273,9 @@ def test_command_writes_csv_plot_and_review(tmp_path):
         view = views[f"{name} [1/s]: {COLOR_KEY}"]
         assert view["space_origin"] == [entity]
         assert view["PlotLegend:visible"] == [False]
-        assert view["TimeAxis:view_range"] == [{"start": round(100 * X.min()),
-                                                "end": round(100 * X.max())}]
+        pad = round(X_MARGIN * 100 * (X.max() - X.min()))
+        assert view["TimeAxis:view_range"] == [{"start": round(100 * X.min()) - pad,
+                                                "end": round(100 * X.max()) + pad}]
         drawn = table[table["derivative"] == name][["value", "lower", "upper"]].to_numpy()
         (low, high), = view["ScalarAxis:range"]
         assert low < np.nanmin(drawn) and np.nanmax(drawn) < high

@@ -3,7 +3,10 @@ headless browser: the pictures of ``docs/review.md``.
 
 The demo's review (the 80 kt 3211 flight, its segments, both methods' derivatives, traces and
 fits; for the frequency tab the response of a simulated 90 s pitch sweep) is written once per
-tab, each opening on that tab (``write_review(..., active=TAB)``);
+tab, each opening on that tab (``write_review(..., active=TAB)``). Beside it, the two other
+recordings flightlog writes: ``flightlog schedule --review`` of a simulated campaign (the
+level-1 BO 105 at six speeds, 20-70 m/s, as ``tools/experiments/campaign.py`` flies it) and
+``flightlog watch -o`` of the same 80 kt flight read as it would be written.
 ``rerun REVIEW.rrd --web-viewer --renderer webgl`` serves it, and Chromium (Debian's
 ``chromium``, driven by Playwright, WebGL through SwiftShader) shows it at ``--size`` and
 writes the PNG once the viewer has drawn it. Needs ``pip install -e ".[screenshots]"`` and
@@ -38,7 +41,10 @@ CHROMIUM = "/usr/bin/chromium"
 TABS = {"states & controls": "states_controls", "loads": "loads",
         "derivatives/M": "derivatives_M", "derivatives/X": "derivatives_X",
         "derivative table": "derivative_table", "fits": "fits",
-        "frequency responses": "frequency_responses"}
+        "frequency responses": "frequency_responses", "schedules": "schedules",
+        "live": "live"}
+#: The derivatives the schedule picture shows.
+SCHEDULED = ("X_u", "Z_w", "M_q", "M_u", "Z_theta0", "L_theta1c")
 BROWSER_FLAGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox",
                  "--disable-background-networking", "--disable-component-update",
                  "--disable-sync", "--no-first-run", "--disable-quic"]
@@ -48,6 +54,43 @@ def free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         return probe.getsockname()[1]
+
+
+def recordings(folder: Path, tabs: list[str]) -> dict[str, Path]:
+    """The recording of each of ``tabs``: the demo's review opening on that tab, or the
+    schedule or live recording."""
+    made = {}
+    if "schedules" in tabs:
+        made["schedules"] = schedule_recording(folder / "schedules")
+    if "live" in tabs:
+        made["live"] = live_recording(folder)
+    shown = [tab for tab in tabs if tab not in made]
+    return {**(reviews(folder, shown) if shown else {}), **made}
+
+
+def schedule_recording(folder: Path) -> Path:
+    """``flightlog schedule --review`` of a simulated campaign at six speeds."""
+    import numpy as np
+
+    from flightlog.campaign.schedule import summary
+    from flightlog.campaign.schedule_review import write_schedule_review
+    from tools.experiments.campaign import run
+
+    _, variants = run(folder, np.linspace(20.0, 70.0, 6), names=SCHEDULED, workers=1)
+    table, schedules, _ = variants["fitted"]
+    return write_schedule_review(table, folder / "schedules.rrd", summary(table, schedules))
+
+
+def live_recording(folder: Path) -> Path:
+    """``flightlog watch -o`` of the bundled flight (finished: read to its footer)."""
+    from flightlog.cli import main as flightlog_main
+
+    path = folder / "live.rrd"
+    code = flightlog_main(["watch", str(FLIGHT.with_suffix(".mcap")), "--map",
+                           str(FLIGHT.with_suffix(".map.toml")), "-o", str(path)])
+    if code:
+        raise RuntimeError(f"flightlog watch exited {code}")
+    return path
 
 
 def reviews(folder: Path, tabs: list[str]) -> dict[str, Path]:
@@ -114,7 +157,7 @@ def main() -> None:
     size = tuple(int(v) for v in args.size.split("x"))
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as folder:
-        for tab, recording in reviews(Path(folder), args.only or list(TABS)).items():
+        for tab, recording in recordings(Path(folder), args.only or list(TABS)).items():
             picture = args.out / f"{TABS[tab]}.png"
             shoot(recording, picture, size, args.wait)
             print(f"{tab}: {picture}", flush=True)

@@ -4,8 +4,9 @@ A ``schedules`` tab holds one plot per derivative over a timeline of the flight 
 (``V [cm/s]``: Rerun timelines are integers, so the condition in a finer unit): the estimates
 as points with their intervals as markers, the schedule and its band as lines, the truth where
 known. As in the review, each plot's title names its unit and its colours and it has no legend
-(names on hover), its x axis spans every flown condition and its y range holds everything
-drawn; the summary table sits beside the plots and the side panels are folded away.
+(names on hover), its x axis spans every flown condition (with :data:`X_MARGIN` of their range
+beside them) and its y range everything drawn; the summary table sits beside the plots and the
+side panels are folded away.
 """
 
 from __future__ import annotations
@@ -24,8 +25,10 @@ TIMELINE_STEPS = {"V": ("cm/s", 100), "u": ("cm/s", 100), "altitude": ("cm", 100
                   "mass": ("g", 1000)}
 ESTIMATE_COLOR, SCHEDULE_COLOR, BAND_COLOR, TRUTH_COLOR = ((214, 39, 40), (31, 119, 180),
                                                            (150, 180, 220), (0, 0, 0))
-#: The colours above, named in each plot's title.
-COLOR_KEY = "estimates red, schedule blue in its pale band, truth black"
+#: The colours above named in each plot's title (the band pale blue, the truth black crosses).
+COLOR_KEY = "estimates red, schedule blue"
+#: Room on each side of the flown conditions on a plot's x axis, of their range.
+X_MARGIN = 0.04
 
 
 def schedule_entity(name: str) -> str:
@@ -70,7 +73,8 @@ def write_schedule_review(table: pd.DataFrame, path: str | Path,
         raise FlightLogError(f"{path}: Rerun logging is disabled (environment RERUN=off)")
     names = list(dict.fromkeys(table["derivative"]))
     conditions = sequence(table["x"])
-    span = (int(conditions.min()), int(conditions.max()))
+    pad = int(round(X_MARGIN * (conditions.max() - conditions.min())))
+    span = (int(conditions.min()) - pad, int(conditions.max()) + pad)
     with atomic_output(path) as temporary:
         recording.save(temporary)
         try:
@@ -104,8 +108,9 @@ def write_schedule_review(table: pd.DataFrame, path: str | Path,
 
 def _schedule_view(name: str, unit: str, group: pd.DataFrame, timeline: str,
                    span: tuple[int, int]):
-    """One derivative's plot: title with unit and colours, no legend, the x axis over every
-    flown condition ``span`` (timeline steps), the y range over everything drawn."""
+    """One derivative's plot: title with unit and colours, no legend, the x axis over
+    ``span`` (timeline steps: every flown condition and a margin), the y range over
+    everything drawn."""
     import rerun.blueprint as rrb
 
     from flightlog.review.derivatives import y_range
