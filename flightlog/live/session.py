@@ -18,10 +18,19 @@ finished file sees. On a simulated flight (``tests/test_live.py``) the first lea
 is within half its standard deviation of the offline estimate, the final estimates within a
 tenth; a network fitted 0.1-0.2 s after the window was outside its interval for 12 of 132
 derivatives (8 standard deviations at most), which is why the first estimate is least
-squares. The fits run in a worker thread, so that reading goes on while a network is
-fitted. Beside them a recursive estimate (:class:`estimator.recursive.
-RecursiveFourier`) takes in every new row and is solved every ``interval``. Events go to the
-sinks given (:mod:`flightlog.live.sinks`).
+squares. The network's agreement is not a matter of the margin alone: a slight change of the
+samples near the window's end (the low-pass's tail) can land its k-means centres in another
+local optimum than offline, and then it differs by more than its interval says (the
+bootstrap refits the output weights on fixed centres). On the 19 manoeuvres of
+``tools/bench/bench_live.py``'s 5-minute flight, least squares ``FINAL_MARGIN`` after the
+window was within 0.01 of its standard deviation of the offline estimate (0.13 at 0.5 s,
+0.12 at 0.3 s), and 16 of the 19 networks within 0.1; the other three had 5, 21 and 29
+identifiable derivatives further off, up to 0.5, 1.3 and 7.6 standard deviations (145
+derivatives off at 0.5 s, 313 at 0.3 s): a shorter final margin is no way to an earlier
+network. The fits run in a worker thread, so that reading goes on while a network is fitted.
+Beside them a recursive estimate (:class:`estimator.recursive.RecursiveFourier`) takes in
+every new row and is solved every ``interval``. Events go to the sinks given
+(:mod:`flightlog.live.sinks`).
 """
 
 from __future__ import annotations

@@ -6,7 +6,9 @@ begins, so record time ``t`` is written at ``start + t / N``) while ``flightlog 
 it in its own process. Latency: ``emitted_at`` of a manoeuvre's rows in ``LIVE.csv`` less the
 moment the last sample of its analysis window was written; at 1x and ``--speedup`` real time;
 of its first rows (least squares, as the window closes) and of its RBFN rows (the final
-estimate, a second of record after the window).
+estimate, a second of record after the window). They count from when the sample was due
+(``start + t / N``): a writer that falls behind its pace (on a loaded machine; by
+``writer_behind_s`` at the end) adds its delay to them.
 Throughput: the logger layout (700 messages/s) at the pace that makes ``--rate`` messages/s,
 over ``--minutes`` of flight; the watcher's CPU time while it follows the file (from the
 first write to its exit: its start-up, the imports, is ``startup_cpu_s`` beside) over that
@@ -84,6 +86,7 @@ def watched(frame: pd.DataFrame, folder: Path, pace: float) -> dict:
             "rbfn_median_s": float(rbfn.median()), "rbfn_max_s": float(rbfn.max()),
             "startup_cpu_s": startup, "cpu_cores": cpu / (finished - started),
             "after_last_write_s": finished - written,
+            "writer_behind_s": written - started - float(frame["time"].iloc[-1]) / pace,
             "peak_mb": after.ru_maxrss / 1024}
 
 
