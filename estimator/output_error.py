@@ -37,6 +37,23 @@ rule, ``estimator.uncertainty.block_length``, waits for the mean over the output
 slowest output sets the lag: on the BO 105 flight of ``tests/test_output_error_flights.py``
 it is 104 samples against 25, and the intervals hold 0.73 of the truths against 0.58.)
 
+The likelihood takes the inputs as exact. Where they carry measurement noise (errors in
+variables), the model integrates it into slow output errors that the fit's biases and initial
+states largely take up: the residuals hardly show it, neither bound does, and the errors it
+causes exceed them. With ``input_noise`` (the standard deviation of white noise on each input
+at each sample) its share of the covariance is added, propagated to first order through the
+estimate as the residuals' is above,
+
+.. math::
+
+    \\operatorname{cov}\\hat\\theta \\mathrel{+}= M^{-1} \\Big[\\sum_j H_j^T
+    \\Sigma_u H_j\\Big] M^{-1}, \\qquad H_j = \\frac{\\partial}{\\partial u_j}
+    \\sum_k S_k^T R^{-1} y_k,
+
+with ``Sigma_u = diag(input_noise^2)`` and ``H_j`` from the adjoint of the sampled model run
+backwards over the record. The residual-based term sees a part of the same errors as well,
+so the sum errs, a little, on the wide side.
+
 References
 ----------
 .. [1] Jategaonkar, R. V., *Flight Vehicle System Identification*, 2nd ed., AIAA 2015, ch. 4.
@@ -56,7 +73,7 @@ import scipy.linalg
 import scipy.stats
 
 from estimator.result import DerivativeTable
-from estimator.state_space import StateSpaceModel, response
+from estimator.state_space import StateSpaceModel, discretize, response
 
 RESIDUALS = ("coloured", "white")
 NOISE = ("diagonal", "full")
@@ -177,6 +194,7 @@ def output_error(
     residuals: str = "coloured",
     between: str | Sequence[str] = "held",
     noise: str = "diagonal",
+    input_noise: np.ndarray | None = None,
 ) -> OutputErrorResult:
     """Fit the free parameters of ``model`` to records of inputs and measured outputs.
 
@@ -205,6 +223,9 @@ def output_error(
         R diagonal (independent output errors, as FVSysID assumes), or in full (errors of
         outputs computed from the same sensors are correlated; the relaxation then
         converges more slowly, and on some records not at all).
+    input_noise : numpy.ndarray, shape (nu,), optional
+        Standard deviation of white measurement noise on each input at each sample (0 where
+        an input is exact); its effect is added to ``std`` (module docstring). [input units]
 
     Raises
     ------
@@ -226,6 +247,11 @@ def output_error(
         if u.shape[1:] != (len(model.inputs),) or z.shape != (len(u), ny):
             raise ValueError(f"a record needs inputs (n, {len(model.inputs)}) and outputs "
                              f"(n, {ny}); got {u.shape} and {z.shape}")
+    if input_noise is not None:
+        input_noise = np.asarray(input_noise, dtype=float)
+        if input_noise.shape != (len(model.inputs),):
+            raise ValueError(f"input_noise needs one standard deviation per input "
+                             f"({len(model.inputs)}), got shape {input_noise.shape}")
     n_total = sum(len(u) for u, _ in records)
     x0 = np.array([_initial_state(model, theta, u[0], z[0]) for u, z in records])
 
@@ -288,6 +314,10 @@ def output_error(
         covariance = bound @ middle @ bound
     else:
         covariance = bound
+    if input_noise is not None and input_noise.any():
+        kinds = [between] * len(model.inputs) if isinstance(between, str) else list(between)
+        covariance = covariance + bound @ _input_noise_middle(
+            model, theta, responses, whitener, dt, kinds, input_noise, n_par) @ bound
     std_all = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     std = std_all[:n_par]
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -419,6 +449,43 @@ def _coloured_middle(responses, v, whitener, n_par, nx, lags):
         flat = t.transpose(1, 0, 2).reshape(-1, len(columns))
         middle[np.ix_(columns, columns)] += np.dot(flat.T, filtered.reshape(-1, len(columns)))
     return 0.5 * (middle + middle.T)
+
+
+def _input_noise_middle(model, theta, responses, whitener, dt, kinds, input_noise, n_par):
+    """``sum_j H_j^T diag(input_noise^2) H_j`` over every record (module docstring).
+
+    With ``y_k = C x_k + D u_k``, ``x_k+1 = Phi x_k + Gamma u~_k`` (``u~_k = u_k`` held,
+    ``(u_k + u_k+1) / 2`` linear) and ``a_k = R^-1 S_k``, the adjoint ``lambda_k = C^T a_k +
+    Phi^T lambda_k+1`` gives ``H_j = D^T a_j + Gamma^T lambda_j+1`` (held; the linear inputs
+    take half of ``Gamma^T lambda_j+1`` and half of ``Gamma^T lambda_j``)."""
+    nx = len(model.states)
+    m = model.matrices(theta)
+    phi, gamma = discretize(model, theta, dt)
+    gamma = gamma[:, :len(model.inputs)]
+    linear = np.array([kind == "linear" for kind in kinds])
+    inverse = whitener.T @ whitener                                   # R^-1
+    size = n_par + nx * len(responses)
+    middle = np.zeros((size, size))
+    for r, resp in enumerate(responses):
+        columns = np.r_[np.arange(n_par), n_par + nx * r + np.arange(nx)]
+        a = np.tensordot(inverse, resp.sensitivity, axes=(1, 0)).transpose(1, 0, 2)
+        forced = np.tensordot(a, m["C"], axes=(1, 0)).transpose(0, 2, 1)  # C^T a_k
+        n = len(a)
+        adjoint = np.empty_like(forced)                                # lambda_k (n, nx, p)
+        adjoint[-1] = forced[-1]
+        # a plain backward recursion, as the forward one in state_space.response
+        for k in range(n - 2, -1, -1):
+            adjoint[k] = forced[k] + phi.T @ adjoint[k + 1]
+        through = np.zeros((n, len(model.inputs), len(columns)))      # Gamma^T lambda_k+1
+        through[:-1] = np.tensordot(adjoint[1:], gamma, axes=(1, 0)).transpose(0, 2, 1)
+        h = np.tensordot(a, m["D"], axes=(1, 0)).transpose(0, 2, 1)    # D^T a_j
+        h[:, ~linear] += through[:, ~linear]
+        h[:, linear] += 0.5 * through[:, linear]
+        h[1:, linear] += 0.5 * through[:-1, linear]
+        weighted = h * input_noise[None, :, None]
+        flat = weighted.reshape(-1, len(columns))
+        middle[np.ix_(columns, columns)] += flat.T @ flat
+    return middle
 
 
 def _correlated(names: Sequence[str], correlation: np.ndarray) -> list[tuple[str, str, float]]:

@@ -303,6 +303,7 @@ def _output_error(table, frame: pd.DataFrame, time: np.ndarray, mask: np.ndarray
     from flightlog.perturbation_model import (
         REMAINDER,
         fit_output_error,
+        input_noise_level,
         perturbation_model,
         records,
     )
@@ -326,7 +327,12 @@ def _output_error(table, frame: pd.DataFrame, time: np.ndarray, mask: np.ndarray
     if method == "fem":
         result = _fit_filter_error(time, columns | pseudo, chosen, built, trim, table)
     else:
-        result = fit_output_error(time, columns | pseudo, chosen, built, trim)
+        dt = float(np.median(np.diff(time)))
+        # the likelihood takes the measured inputs as exact; their noise goes into the bounds
+        noise = {c: input_noise_level(columns[c][chosen], _white_noise_step(table, [c], dt))
+                 for c in built.model.inputs if c not in pseudo}
+        result = fit_output_error(time, columns | pseudo, chosen, built, trim,
+                                  input_noise=noise)
     fitted = np.concatenate(result.fits)
     model_outputs = list(built.model.outputs)
     inside = np.zeros(time.size, dtype=bool)

@@ -261,9 +261,27 @@ def record_data(time: np.ndarray, columns: Mapping[str, np.ndarray], mask: np.nd
     return data, float(np.median(np.diff(time)))
 
 
+def input_noise_level(values: np.ndarray, step: int = 1) -> float:
+    """Standard deviation of the white sensor noise on a recorded input, as white noise at
+    every sample of the table with the same low-frequency density. [signal units]
+
+    The sensor gave every ``step``-th sample (the table interpolates the others). At those,
+    second differences of white noise of standard deviation ``s`` have ``sqrt(6) s``; their
+    median absolute deviation (times 1.4826) gives it, which the manoeuvres, smooth at the
+    sensor's rate, hardly move. Noise of variance ``s^2`` every ``step`` samples has the
+    density of ``step s^2`` at every sample.
+    """
+    second = np.diff(np.asarray(values, dtype=float)[::step], 2)
+    if second.size == 0:
+        return 0.0
+    spread = 1.4826 * float(np.median(np.abs(second - np.median(second))))
+    return spread / np.sqrt(6.0) * np.sqrt(step)
+
+
 def fit_output_error(time: np.ndarray, columns: Mapping[str, np.ndarray], mask: np.ndarray,
                      built: PerturbationModel, trim: Mapping[str, float],
-                     confidence_level: float = 0.95):
+                     confidence_level: float = 0.95,
+                     input_noise: Mapping[str, float] | None = None):
     """Output-error fit of a perturbation model to the chosen samples of a flight.
 
     Parameters
@@ -277,6 +295,10 @@ def fit_output_error(time: np.ndarray, columns: Mapping[str, np.ndarray], mask: 
     built : PerturbationModel
     trim : mapping of str to float
         Subtracted from every column. [SI]
+    input_noise : mapping of str to float, optional
+        Standard deviation of the white noise on each measured input at each sample
+        (:func:`input_noise_level`); its effect is in the bounds (inputs not named: exact).
+        [SI]
 
     Returns
     -------
@@ -294,9 +316,10 @@ def fit_output_error(time: np.ndarray, columns: Mapping[str, np.ndarray], mask: 
     # the pseudo-inputs are functions of the continuous states; the controls, as a
     # controller or the simulator applies them, are held over each sample
     between = ["linear" if name.startswith(REMAINDER) else "held" for name in model.inputs]
+    noise = np.array([(input_noise or {}).get(name, 0.0) for name in model.inputs])
     try:
         return output_error(model, data, built.start, dt, confidence_level=confidence_level,
-                            between=between)
+                            between=between, input_noise=noise)
     except ConvergenceError as exc:
         raise EstimationError(f"output error from the least-squares start: {exc}") from exc
 

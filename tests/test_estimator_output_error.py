@@ -12,6 +12,7 @@ import scipy.signal
 from numpy.testing import assert_allclose
 
 from estimator import ConvergenceError, StateSpaceModel, output_error
+from estimator.output_error import _input_noise_middle
 from estimator.state_space import _augmented, discretize, response
 
 STATES, INPUTS = ("p", "r"), ("aileron", "rudder", "beta")
@@ -139,6 +140,7 @@ def test_no_convergence_is_an_error(flight):
     ({"residuals": "red"}, "residuals must be one of"),
     ({"between": "cubic"}, "between must be one of"),
     ({"noise": "pink"}, "noise must be one of"),
+    ({"input_noise": [0.1, 0.1]}, "one standard deviation per input"),
 ])
 def test_bad_requests(flight, kwargs, message):
     model, u, clean = flight
@@ -200,3 +202,48 @@ def test_sensitivities_match_finite_differences(flight):
         moved = response(model, theta, u[:300], start, DT).outputs
         numeric = (moved - response(model, TRUE, u[:300], x0, DT).outputs) / step
         assert_allclose(exact[:, :, j].T, numeric, atol=1e-5 * np.abs(numeric).max())
+
+
+@pytest.mark.parametrize("between", ["held", ["linear", "held", "linear"]])
+def test_input_noise_term_is_the_response_to_each_input_sample(between):
+    """The adjoint's ``sum_j H_j^T Sigma_u H_j`` against ``H_j`` taken sample by sample:
+    the change of ``sum_k S_k^T R^-1 y_k`` when one input sample moves by one."""
+    model = lateral_model()
+    rng = np.random.default_rng(3)
+    u = rng.normal(size=(40, 3))
+    x0 = np.array([0.1, -0.1])
+    fitted = response(model, TRUE, u, x0, DT, sensitivity=True, between=between)
+    whitener = np.diag([2.0, 3.0, 0.5, 0.7])
+    sigma = np.array([0.1, 0.2, 0.05])
+    kinds = [between] * 3 if isinstance(between, str) else between
+    ours = _input_noise_middle(model, TRUE, [fitted], whitener, DT, kinds, sigma, TRUE.size)
+    weights = np.tensordot(whitener.T @ whitener, fitted.sensitivity, axes=(1, 0))
+    base = fitted.outputs
+    expected = np.zeros_like(ours)
+    for j in range(len(u)):
+        for i in range(3):
+            moved = u.copy()
+            moved[j, i] += 1.0
+            change = response(model, TRUE, moved, x0, DT, between=between).outputs - base
+            h = np.tensordot(weights, change.T, axes=([0, 1], [0, 1]))
+            expected += sigma[i] ** 2 * np.outer(h, h)
+    assert_allclose(ours, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
+
+
+def test_input_noise_in_the_bounds(flight):
+    """Noise of 5 % of each input's spread on the measured inputs, besides the outputs': the
+    likelihood takes the inputs as exact and the corrected intervals hold 0.755 of the truths
+    (of 192); with the inputs' noise propagated into the bounds 0.974 (the residual-based
+    term sees a part of it as well)."""
+    model, u, clean = flight
+    sigma = 0.05 * u.std(axis=0)
+    covered = {"exact inputs assumed": [], "input noise": []}
+    for seed in range(16):
+        measured = u + sigma * np.random.default_rng(100 + seed).standard_normal(u.shape)
+        z = noisy(clean, seed)
+        for name, noise in (("exact inputs assumed", None), ("input noise", sigma)):
+            result = output_error(model, [(measured, z)], TRUE, DT, input_noise=noise)
+            covered[name] += list(abs(result.value - TRUE) <= 1.96 * result.std)
+    covered = {name: np.mean(c) for name, c in covered.items()}
+    assert covered["exact inputs assumed"] <= 0.8, covered
+    assert abs(covered["input noise"] - 0.974) <= 0.02, covered

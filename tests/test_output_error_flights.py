@@ -13,6 +13,7 @@ from numpy.testing import assert_allclose
 
 from flightlog import EstimationError, read_flight
 from flightlog.estimation import COLUMNS, PRIMARY, estimate_flight, estimate_flights
+from flightlog.perturbation_model import input_noise_level
 from flightlog.sim.flights import fly, input_sequence
 from flightlog.sim.recording import write_recording
 from tools.fvsysid import attas_aileron_rudder, joined
@@ -21,13 +22,31 @@ ATTAS = SHARED / "flight-data" / "fvsysid"
 LATERAL = {"inputs": ["p", "r", "beta", "aileron", "rudder"], "outputs": ["pdot", "rdot"]}
 
 
+def flown(folder, **options):
+    """Output error on the 3211 flight of seed 11 (1 % noise) through MCAP, and its truth."""
+    frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, noise=0.01, seed=11,
+                       **options)
+    map_path, _ = write_recording(frame, folder / "flight.mcap", truth)
+    table = read_flight(folder / "flight.mcap", map_path)
+    return estimate_flight(table, method="oem").derivatives, truth
+
+
 @pytest.fixture(scope="module")
 def bo105(tmp_path_factory):
-    frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, noise=0.01, seed=11)
-    path = tmp_path_factory.mktemp("flight") / "flight.mcap"
-    map_path, _ = write_recording(frame, path, truth)
-    table = read_flight(path, map_path)
-    return estimate_flight(table, method="oem").derivatives, truth
+    return flown(tmp_path_factory.mktemp("flight"))
+
+
+@pytest.fixture(scope="module")
+def hands_off(tmp_path_factory):
+    """The same flight hands off: the model is then exact (median error 4e-6 noise free)."""
+    return flown(tmp_path_factory.mktemp("hands_off"), pilot=None)
+
+
+def coverage(derivatives, truth):
+    """Share of the 60 intervals that hold the true derivative."""
+    rows = derivatives.set_index("derivative")
+    return np.mean([rows.loc[n, "ci_low"] <= v <= rows.loc[n, "ci_high"]
+                    for n, v in truth["derivatives"].items()])
 
 
 def errors(rows, truth):
@@ -49,15 +68,35 @@ def test_primary_derivatives_within_one_percent(bo105):
     assert rows.loc["X_u", "dimensional"] == pytest.approx(2200.0 * rows.loc["X_u", "value"])
 
 
-@pytest.mark.xfail(strict=True, reason="measured on this flight: the corrected Cramér-Rao "
-                   "intervals hold 0.73 of the 60 truths (0.83 on a hands-off flight); the "
-                   "errors are 1.7-2.1 times the bounds")
+def test_intervals_hold_the_noise_on_the_controls(hands_off):
+    """1 % noise on every sensor and on the controls, which output error takes as exact. With
+    the controls' noise propagated into the bounds the intervals hold 0.833 of the 60 truths
+    on this flight (0.783 without; 0.983 when the controls are recorded exactly; 0.93 over
+    eight hands-off flights in docs/experiments/maximum_likelihood.md)."""
+    assert coverage(*hands_off) >= 0.8, coverage(*hands_off)
+
+
+@pytest.mark.xfail(strict=True, reason="measured on this flight: the intervals hold 0.883 "
+                   "of the 60 truths (0.73 with the controls taken as exact). The simulator "
+                   "closes the pilot's loop within each 5 ms step, the model holds the "
+                   "recorded controls over it: a bias of about 0.05 % (median, noise free), "
+                   "as large as the noise's errors; with exact controls the piloted flights "
+                   "hold only 0.64 (seeds 400-403)")
 def test_corrected_intervals_cover_the_truth(bo105):
-    derivatives, truth = bo105
-    rows = derivatives.set_index("derivative")
-    covered = [rows.loc[n, "ci_low"] <= v <= rows.loc[n, "ci_high"]
-               for n, v in truth["derivatives"].items()]
-    assert np.mean(covered) >= 0.9, np.mean(covered)
+    assert coverage(*bo105) >= 0.9, coverage(*bo105)
+
+
+def test_input_noise_level_of_a_3211_recorded_at_half_the_table_rate():
+    """White noise of 0.01 at 100 Hz on a 3211 (0.1 s ramps), interpolated to 200 Hz: the
+    level at every table sample with the same density is 0.01 sqrt(2)."""
+    t = np.arange(0.0, 60.0, 0.005)
+    signal = np.interp(t, [5.0, 5.1, 6.5, 6.6, 7.5, 7.6, 8.0, 8.1, 8.5, 8.6],
+                       [0.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 0.0])
+    sensor = t[::2]
+    recorded = np.interp(t, sensor, signal[::2] + 0.01 * np.random.default_rng(4).normal(
+        size=sensor.size))
+    assert input_noise_level(recorded, 2) == pytest.approx(0.01 * np.sqrt(2), rel=0.03)
+    assert input_noise_level(signal, 2) == pytest.approx(0.0, abs=1e-12)
 
 
 @pytest.fixture(scope="module")

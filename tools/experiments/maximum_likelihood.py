@@ -6,6 +6,8 @@ each control, sensors at 50-200 Hz through MCAP,
 - calm, 1 % noise, with the holding pilot (``--seeds``, default 16) and hands off (half as
   many): median error of the 25 primary derivatives, coverage of the 95 % intervals of all
   60, run time;
+- the same calm flights with the noise on the sensors alone, the controls recorded exactly
+  (half as many of each), which output error's likelihood assumes;
 - 5 % noise and 0.5 m/s of unmeasured turbulence (u v w in the earth frame), four seeds;
 
 and the real ATTAS aileron/rudder records ``fAttasAilRud1`` and ``fAttasAilRud2`` together
@@ -31,7 +33,9 @@ import threadpoolctl
 
 from flightlog import FlightLogWarning, read_flight
 from flightlog.estimation import PRIMARY, estimate_flight
-from flightlog.sim.flights import fly, input_sequence
+from flightlog.schema import CONTROLS
+from flightlog.sim.flights import MEASURED, fly, input_sequence
+from flightlog.sim.noise import add_measurement_noise
 from flightlog.sim.recording import write_recording
 from tools.fvsysid import attas_aileron_rudder, joined
 
@@ -41,8 +45,18 @@ ATTAS = ROOT.parent / "shared" / "flight-data" / "fvsysid"
 METHODS = ("rbfn", "ols", "oem")
 
 
-def flown(folder: Path, seed: int, **options):
-    frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, seed=seed, **options)
+def flown(folder: Path, seed: int, noise_on: str = "all", **options):
+    """A flight through MCAP and ingest, and its truth. ``noise_on``: ``"all"`` measured
+    columns (as :func:`flightlog.sim.flights.fly` adds it) or the ``"sensors"`` alone, the
+    controls exact."""
+    if noise_on == "sensors":
+        level = options.pop("noise")
+        frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, seed=seed, **options)
+        sensors = [c for c in MEASURED if c not in CONTROLS]
+        frame = add_measurement_noise(frame, sensors, level, random_state=seed)
+        truth = truth | {"noise": level}
+    else:
+        frame, truth = fly(input_sequence("3211", spacing=16.0), 70.0, seed=seed, **options)
     path = folder / f"flight{seed}.mcap"
     map_path, _ = write_recording(frame, path, truth)
     with warnings.catch_warnings():
@@ -135,6 +149,12 @@ def write_page(seeds: int) -> None:
                  {"noise": 0.01}),
         campaign("calm, 1 % noise, hands off", range(500, 500 + max(1, seeds // 2)),
                  ("ols", "oem"), {"noise": 0.01, "pilot": None}),
+        campaign("calm, 1 % noise on the sensors, exact controls, holding pilot",
+                 range(400, 400 + max(1, seeds // 2)), ("ols", "oem"),
+                 {"noise": 0.01, "noise_on": "sensors"}),
+        campaign("calm, 1 % noise on the sensors, exact controls, hands off",
+                 range(500, 500 + max(1, seeds // 2)), ("ols", "oem"),
+                 {"noise": 0.01, "pilot": None, "noise_on": "sensors"}),
         campaign("5 % noise, 0.5 m/s turbulence, u v w inertial", range(100, 104),
                  ("ols", "oem", "fem"),
                  {"noise": 0.05, "turbulence": 0.5, "velocity": "inertial"}),
@@ -143,9 +163,11 @@ def write_page(seeds: int) -> None:
     figures_real = {"fem_inside": int(real["fem inside"].sum())}
     median = results.groupby(["flights", "method"])["error"].median()
     held = results.groupby(["flights", "method"])["coverage"].mean()
-    pilot, free, turbulent = results["flights"].unique()
+    pilot, free, exact_pilot, exact_free, turbulent = results["flights"].unique()
     figures = {"calm_oem": median[pilot, "oem"], "calm_ols": median[pilot, "ols"],
                "cover_pilot": held[pilot, "oem"], "cover_free": held[free, "oem"],
+               "cover_exact_pilot": held[exact_pilot, "oem"],
+               "cover_exact_free": held[exact_free, "oem"],
                "turbulent_oem": median[turbulent, "oem"], "turbulent_ols": median[turbulent, "ols"],
                "ratio": median[turbulent, "oem"] / median[turbulent, "ols"],
                "cover_turbulent": held[turbulent, "oem"],
@@ -171,13 +193,23 @@ over all 60 derivatives of every flight.
 What the figures say:
 
 - In calm air output error is as accurate as least squares, far inside the 1 % bar (median
-  {calm_oem:.3%} against {calm_ols:.3%} over the piloted flights), but its corrected
-  Cramér-Rao intervals are too narrow: they hold {cover_pilot:.2f} of the truths with the
-  pilot and {cover_free:.2f} hands off, against the 0.90-0.98 aimed at. Hands off the model is
-  exact (a noise-free hands-off flight gives a median error of 4e-6); with the holding pilot
-  it is not quite, since the simulator closes the pilot's loop within each 5 ms step while
-  the model holds the recorded controls over it (a bias of about 0.03 % on a noise-free
-  flight, comparable to the bounds).
+  {calm_oem:.3%} against {calm_ols:.3%} over the piloted flights). Its likelihood takes the
+  inputs as exact, and the controls here carry the 1 % noise too: the model integrates it
+  into slow output errors that the biases and initial states take up, so it shows in neither
+  the Cramér-Rao bound nor the coloured-residual correction (a lag four times longer changes
+  nothing); taken as exact, the controls left the intervals holding 0.74 of the truths with
+  the pilot and 0.83 hands off. With the controls' noise propagated into the bounds
+  (`input_noise` of `estimator.output_error`, its level from each control's second
+  differences at its sensor's rate) they hold {cover_free:.2f} hands off, where the model
+  is exact (a noise-free hands-off flight gives a median error of 4e-6), and
+  {cover_exact_free:.2f} with exact controls. With the holding pilot they hold
+  {cover_pilot:.2f} ({cover_exact_pilot:.2f} with exact controls), short of the 0.90-0.98
+  aimed at: the simulator closes the pilot's loop within each 5 ms step while the model
+  holds the recorded controls over it, a bias of about 0.05 % on a noise-free flight (seed
+  400), as large as the errors the noise causes.
+  The noise of the measured states in the rigid-body equations' nonlinear remainder, an
+  input too, is no cause: with the remainder computed from noise-free states four hands-off
+  flights with exact controls hold 0.95, against 0.93 as recorded.
 - In 0.5 m/s of unmeasured turbulence output error's median error is {turbulent_oem:.1%}
   against least squares' {turbulent_ols:.1%} ({ratio:.2f} of it): least squares regresses
   loads that respond to the air-relative velocity on the inertial one, while output error
