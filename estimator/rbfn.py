@@ -75,8 +75,8 @@ def squared_distances(z: np.ndarray, centers: np.ndarray) -> np.ndarray:
     ``sklearn.metrics.pairwise.euclidean_distances(z, centers, squared=True)`` on float64,
     step for step without its input checks: they cost about a millisecond a call, and a fit
     with its bootstrap makes some 400 calls on checked arrays, half of its time.
-    ``tests/test_live.py`` checks that both agree bit for bit (the live fit is what
-    needs the speed).
+    ``tests/test_estimator_rbfn.py`` checks that both agree bit for bit (the live fit is
+    what needs the speed).
 
     Parameters
     ----------

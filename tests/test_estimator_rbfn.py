@@ -3,10 +3,12 @@
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from sklearn.metrics.pairwise import euclidean_distances
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 import estimator.rbfn
 from estimator import RBFN
+from estimator.rbfn import squared_distances
 
 
 def sine_example():
@@ -83,3 +85,13 @@ def test_invalid_hyperparameters_rejected_in_fit(params, match):
     X = np.linspace(0, 1, 20)[:, None]
     with pytest.raises(ValueError, match=match):
         RBFN(**params).fit(X, X[:, 0])
+
+
+@pytest.mark.parametrize("rows", [1, 7, 500])
+def test_network_distances_are_scikit_learns_bit_for_bit(rows):
+    # the fit's fast path (estimator.rbfn.squared_distances) skips only the checks
+    rng = np.random.default_rng(rows)
+    z, centers = rng.normal(size=(rows, 10)), rng.normal(size=(60, 10))
+    centers[3] = z[0]  # a sample on a centre: a rounding below zero is clipped to 0
+    np.testing.assert_array_equal(squared_distances(z, centers),
+                                  euclidean_distances(z, centers, squared=True))

@@ -23,9 +23,7 @@ from mcap.writer import CompressionType, Writer
 from recordings import blueprint_views
 from rerun.chunk import RrdReader
 from scipy.ndimage import median_filter
-from sklearn.metrics.pairwise import euclidean_distances
 
-from estimator.rbfn import squared_distances
 from flightlog import read_flight
 from flightlog.aircraft import load_aircraft
 from flightlog.channel_map import load_channel_map
@@ -184,16 +182,6 @@ def test_running_median_equals_scipys_on_records_shorter_than_its_window():
             values = rng.normal(size=n).cumsum()
             np.testing.assert_array_equal(running_median(values, size, mode),
                                           median_filter(values, size=size, mode=mode))
-
-
-@pytest.mark.parametrize("rows", [1, 7, 500])
-def test_network_distances_are_scikit_learns_bit_for_bit(rows):
-    # the live fit's fast path (estimator.rbfn.squared_distances) skips only the checks
-    rng = np.random.default_rng(rows)
-    z, centers = rng.normal(size=(rows, 10)), rng.normal(size=(60, 10))
-    centers[3] = z[0]  # a sample on a centre: a rounding below zero is clipped to 0
-    np.testing.assert_array_equal(squared_distances(z, centers),
-                                  euclidean_distances(z, centers, squared=True))
 
 
 def long_flight() -> pd.DataFrame:
