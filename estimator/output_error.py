@@ -35,7 +35,8 @@ has died out (inside ``2 / sqrt(n)``) under Bartlett weights ``1 - |k| / (L + 1)
 it positive semi-definite; the double sum is a convolution, computed by FFT. (The bootstrap's
 rule, ``estimator.uncertainty.block_length``, waits for the mean over the outputs; here the
 slowest output sets the lag: on the BO 105 flight of ``tests/test_output_error_flights.py``
-it is 104 samples against 25, and the intervals hold 0.73 of the truths against 0.58.)
+it is 104 samples against 25, and the intervals, the inputs taken as exact, hold 0.73 of
+the truths against 0.58.)
 
 The likelihood takes the inputs as exact. Where they carry measurement noise (errors in
 variables), the model integrates it into slow output errors that the fit's biases and initial
