@@ -72,7 +72,7 @@ def test_intervals_hold_the_noise_on_the_controls(hands_off):
     """1 % noise on every sensor and on the controls, which output error takes as exact. With
     the controls' noise propagated into the bounds the intervals hold 0.833 of the 60 truths
     on this flight (0.783 without; 0.983 when the controls are recorded exactly; 0.93 over
-    eight hands-off flights in docs/experiments/maximum_likelihood.md)."""
+    16 hands-off flights in docs/experiments/maximum_likelihood.md)."""
     assert coverage(*hands_off) >= 0.8, coverage(*hands_off)
 
 

@@ -3,9 +3,9 @@
 Flights the tests fly and never fit to: the BO 105 at 80 kt (Helisim derivatives), a 3211 on
 each control, sensors at 50-200 Hz through MCAP,
 
-- calm, 1 % noise, with the holding pilot (``--seeds``, default 16) and hands off (half as
-  many): median error of the 25 primary derivatives, coverage of the 95 % intervals of all
-  60, run time;
+- calm, 1 % noise, with the holding pilot and hands off (``--seeds`` of each, default 16):
+  median error of the 25 primary derivatives, coverage of the 95 % intervals of all 60, run
+  time;
 - the same calm flights with the noise on the sensors alone, the controls recorded exactly
   (half as many of each), which output error's likelihood assumes;
 - 5 % noise and 0.5 m/s of unmeasured turbulence (u v w in the earth frame), four seeds;
@@ -147,7 +147,7 @@ def write_page(seeds: int) -> None:
     results = pd.concat([
         campaign("calm, 1 % noise, holding pilot", range(400, 400 + seeds), METHODS,
                  {"noise": 0.01}),
-        campaign("calm, 1 % noise, hands off", range(500, 500 + max(1, seeds // 2)),
+        campaign("calm, 1 % noise, hands off", range(500, 500 + seeds),
                  ("ols", "oem"), {"noise": 0.01, "pilot": None}),
         campaign("calm, 1 % noise on the sensors, exact controls, holding pilot",
                  range(400, 400 + max(1, seeds // 2)), ("ols", "oem"),
