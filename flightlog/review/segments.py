@@ -76,13 +76,13 @@ def send_lanes(recording: rr.RecordingStream, manoeuvres: list[Manoeuvre],
     for lane in lanes:
         entity = paths.indicator(lane)
         on_lane = [m for m in manoeuvres if m.lane == lane]
+        color = paths.series_color(lane, controls)
         breaks, levels = indicator(on_lane, span)
         send_scalars(recording, entity, timebase.columns(breaks), levels)
         recording.log(entity, rr.SeriesLines(names=f"{lane} manoeuvre",
-                                             interpolation_mode="StepAfter",
-                                             colors=paths.series_color(lane, controls)),
+                                             interpolation_mode="StepAfter", colors=color),
                       static=True, strict=True)
-        _send_states(recording, lane, on_lane, timebase, span, paths.series_color(lane, controls))
+        _send_states(recording, lane, on_lane, timebase, span, color)
     return lanes
 
 
