@@ -58,12 +58,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pint.errors import PintError
 
 from flightlog.errors import ChannelMapError, UnitError
 from flightlog.presets import expand
 from flightlog.schema import CANONICAL
-from flightlog.units import UREG, convert, parse_unit, si_unit_of
+from flightlog.units import check_unit, scaled_to_si
 
 TIME_SOURCES = ("log_time", "publish_time")
 _PATH_SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
@@ -158,22 +157,10 @@ class SignalSpec:
         """
         if self.unit is None:
             raise UnitError(f"signal {self.name!r} ({self.source}): no unit in the map or the file")
+        target = CANONICAL[self.name].unit if self.name in CANONICAL else None
         try:
-            unit = parse_unit(self.unit)
-            scale = _quantity(self.scale)
-            scaled_unit = unit * scale.units
-            values = np.asarray(raw, dtype=np.float64)
-            if scale.magnitude != 1:
-                values = values * scale.magnitude
-            offset = _quantity(self.offset, default_unit=scaled_unit).to(scaled_unit).magnitude
-            if offset != 0:
-                values = values + offset
-            target = CANONICAL[self.name].unit if self.name in CANONICAL else None
-            target = target or si_unit_of(scaled_unit)
-            si = convert(values, scaled_unit, "dimensionless" if target == "1" else target)
-            return si, target
-        except (UnitError, PintError, ValueError, TypeError) as exc:
-            # PintError covers a scale or offset that does not parse or does not add up
+            return scaled_to_si(raw, self.unit, self.scale, self.offset, target)
+        except (UnitError, ValueError, TypeError) as exc:
             raise UnitError(f"signal {self.name!r} ({self.source}): {exc}") from exc
 
 
@@ -181,12 +168,6 @@ def _braced(fields: tuple[str, ...]) -> str:
     """Several fields as one name: ``orientation.{w,x,y,z}``, ``Q{1,2,3,4}``."""
     prefix = os.path.commonprefix(list(fields))
     return f"{prefix}{{{','.join(f[len(prefix):] for f in fields)}}}" if fields else ""
-
-
-def _quantity(value: float | str, default_unit: Any = None) -> Any:
-    if isinstance(value, str):
-        return UREG.Quantity(value)
-    return UREG.Quantity(float(value), default_unit or "dimensionless")
 
 
 @dataclass(frozen=True)
@@ -260,7 +241,7 @@ def channel_map_from_dict(data: dict[str, Any], *, units_in_file: bool = False) 
     if time.is_field:
         parse_field_path(time.source)
     if time.unit is not None:
-        parse_unit(time.unit)
+        check_unit(time.unit)
     signals: dict[str, SignalSpec] = {}
     signal_data = data.get("signals", {})
     if not isinstance(signal_data, dict):

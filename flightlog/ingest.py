@@ -20,7 +20,6 @@ from flightlog.channel_map import ChannelMap, load_channel_map
 from flightlog.errors import FlightLogWarning, RecordingError
 from flightlog.loads import ACCELERATIONS, DERIVATIVE_WINDOW, compute_loads
 from flightlog.readers import DATAFLASH_HEAD, ULOG_MAGIC
-from flightlog.readers.csv_reader import read_csv
 from flightlog.readers.mcap_format import MAGIC
 from flightlog.readers.mcap_reader import read_mcap
 from flightlog.readers.raw import RawRecording
@@ -165,7 +164,8 @@ def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | Non
         head = stream.read(len(MAGIC))
     if suffix == ".mcap" or head == MAGIC:
         return read_mcap(path, mapping, progress, fast=fast)
-    # the readers below bring in pyulog, pymavlink and h5py: imported when a file needs them
+    # the readers below bring in pyarrow.compute, pyulog, pymavlink and h5py: imported when a
+    # file needs them
     if suffix == ".ulg" or head.startswith(ULOG_MAGIC):
         from flightlog.readers.ulog import read_ulog
 
@@ -179,6 +179,8 @@ def _read(path: Path, mapping: ChannelMap, progress: Callable[[int], None] | Non
 
         return read_matlab(path, mapping)
     if suffix in TEXT_TABLES:
+        from flightlog.readers.csv_reader import read_csv
+
         return read_csv(path, mapping)
     raise RecordingError(f"{path}: unknown recording format {suffix!r} "
                          "(expected .mcap, .csv (.tsv .txt .asc .dat), .ulg, .bin, .log or .mat)")

@@ -46,7 +46,7 @@ from scipy.stats import spearmanr
 from flightlog.aircraft import aircraft_of
 from flightlog.errors import RecordingError, SignalNotFoundError, UnitError
 from flightlog.schema import CANONICAL, CONTROLS, unit_of
-from flightlog.units import UREG, compatible, convert, parse_unit
+from flightlog.units import compatible, convert, parse_unit, registry
 
 COLUMNS = ["kind", "axis", "t_start", "t_end", "analysis_end", "amplitude", "dt_unit", "f_min",
            "f_max", "confidence", "reason"]
@@ -162,12 +162,12 @@ def _quantity(value: float | str, unit: str, what: str):
     except ValueError:
         pass
     if not isinstance(value, str):
-        return UREG.Quantity(float(value), parse_unit(unit or "1"))
+        return registry().Quantity(float(value), parse_unit(unit or "1"))
     try:
-        quantity = UREG.Quantity(value.strip())
+        quantity = registry().Quantity(value.strip())
     except Exception as exc:  # pint raises several unrelated types for bad text
         raise UnitError(f"{what}: {value!r} is not a quantity such as '0.3 deg'") from exc
-    if not isinstance(quantity, UREG.Quantity) or not np.isfinite(quantity.magnitude) \
+    if not isinstance(quantity, registry().Quantity) or not np.isfinite(quantity.magnitude) \
             or quantity.magnitude < 0:
         raise UnitError(f"{what}: {value!r} is not a non-negative quantity such as '0.3 deg'")
     return quantity

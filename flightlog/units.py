@@ -1,4 +1,4 @@
-"""Units of recorded signals, converted to SI through pint.
+"""Units of recorded signals, converted to SI through pint (the common ones without it).
 
 Angles are a trap in pint: the radian is dimensionless there, so ``percent`` would convert to
 ``rad`` without complaint. Conversions here therefore also compare the power of the radian in
@@ -17,18 +17,68 @@ unit pint does not know (``Kg/m3``) is tried the same way.
 
 from __future__ import annotations
 
+import math
 import re
-from functools import lru_cache
+from fractions import Fraction
+from functools import cache, lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pint
 
 from flightlog.errors import UnitError
 
-try:  # the parsed definitions cached on disk (pint's cache folder): 0.02 s, not 0.25 s, to build
-    UREG = pint.UnitRegistry(cache_folder=":auto:")
-except OSError:  # no cache folder to write: parse them every time
-    UREG = pint.UnitRegistry()
+if TYPE_CHECKING:
+    import pint
+
+#: Units most recordings are in, each with the SI unit it is stored in and its factor to that
+#: unit. Conversions between them need no pint, whose import is some 0.3 s of a command's
+#: start; every other unit, a scale or an offset goes through pint. ``tests/test_units.py``
+#: checks each entry against pint.
+COMMON_SI: dict[str, tuple[str, Fraction]] = {
+    "1": ("1", Fraction(1)), "dimensionless": ("1", Fraction(1)), "-": ("1", Fraction(1)),
+    "s": ("s", Fraction(1)), "ms": ("s", Fraction(1, 10**3)), "us": ("s", Fraction(1, 10**6)),
+    "ns": ("s", Fraction(1, 10**9)),
+    "m": ("m", Fraction(1)), "ft": ("m", Fraction("0.3048")),
+    "m/s": ("m/s", Fraction(1)), "knot": ("m/s", Fraction(1852, 3600)),
+    "ft/s": ("m/s", Fraction("0.3048")),
+    "m/s^2": ("m/s^2", Fraction(1)), "g": ("m/s^2", Fraction("9.80665")),
+    "rad": ("rad", Fraction(1)), "deg": ("rad", Fraction(math.pi / 180)),
+    "rad/s": ("rad/s", Fraction(1)), "deg/s": ("rad/s", Fraction(math.pi / 180)),
+    "rad/s^2": ("rad/s^2", Fraction(1)), "deg/s^2": ("rad/s^2", Fraction(math.pi / 180)),
+    "kg": ("kg", Fraction(1)), "N": ("N", Fraction(1)), "N m": ("N m", Fraction(1)),
+    "Pa": ("Pa", Fraction(1)), "hPa": ("Pa", Fraction(100)), "K": ("K", Fraction(1)),
+}
+
+
+def common_factor(source: str, target: str | None = None) -> tuple[float, str] | None:
+    """The factor from ``source`` to ``target`` (default: the SI unit) and the target's name,
+    when both are in :data:`COMMON_SI` and share an SI unit; None when pint has to decide."""
+    found = COMMON_SI.get(source.strip())
+    if found is None:
+        return None
+    target = found[0] if target is None else target.strip()
+    wanted = COMMON_SI.get(target)
+    if wanted is None or found[0] != wanted[0]:
+        return None
+    return float(found[1] / wanted[1]), target
+
+
+def check_unit(text: str) -> None:
+    """Raise :class:`UnitError` unless ``text`` is a unit (a common one without loading pint)."""
+    if text.strip() not in COMMON_SI:
+        parse_unit(text)
+
+
+@cache
+def registry() -> pint.UnitRegistry:
+    """pint's unit registry, built the first time a unit outside :data:`COMMON_SI` is met."""
+    import pint
+
+    try:  # the parsed definitions cached on disk (pint's cache folder): 0.02 s, not 0.25 s
+        return pint.UnitRegistry(cache_folder=":auto:")
+    except OSError:  # no cache folder to write: parse them every time
+        return pint.UnitRegistry()
+
 
 _ALIASES = {"g": "g_0", "G": "g_0", "-": "dimensionless", "": "dimensionless"}
 
@@ -74,10 +124,12 @@ def parse_unit(text: str) -> pint.Unit:
 
 
 def _pint_unit(name: str) -> pint.Unit:
+    from pint.errors import DefinitionSyntaxError, UndefinedUnitError
+
     try:
-        return UREG.parse_units(name)
-    except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError, ValueError,
-            AttributeError, TypeError) as exc:
+        return registry().parse_units(name)
+    except (UndefinedUnitError, DefinitionSyntaxError, ValueError, AttributeError,
+            TypeError) as exc:
         raise UnitError(f"unknown unit {name!r}") from exc
 
 
@@ -97,7 +149,7 @@ def _export_words(text: str, strict: bool = False) -> str:
 
 
 def _radian_power(unit: pint.Unit) -> float:
-    return dict(UREG.Quantity(1.0, unit).to_base_units().unit_items()).get("radian", 0.0)
+    return dict(registry().Quantity(1.0, unit).to_base_units().unit_items()).get("radian", 0.0)
 
 
 def compatible(source: pint.Unit, target: pint.Unit) -> bool:
@@ -112,7 +164,7 @@ def si_unit_of(unit: pint.Unit) -> str:
     for name in _PREFERRED:
         if compatible(unit, parse_unit(name)):
             return name
-    base = UREG.Quantity(1.0, unit).to_base_units().units
+    base = registry().Quantity(1.0, unit).to_base_units().units
     text = f"{base:~}".replace(" ** ", "^").replace(" * ", " ").replace(" / ", "/")
     return text or "1"
 
@@ -125,6 +177,10 @@ def convert(values: np.ndarray, source: str | pint.Unit, target: str | pint.Unit
     UnitError
         If the units are unknown or of different dimensions (angles included).
     """
+    quick = common_factor(source, target) if isinstance(source, str) and isinstance(
+        target, str) else None
+    if quick is not None:
+        return _times(np.asarray(values, dtype=np.float64), quick[0])
     source_unit = parse_unit(source) if isinstance(source, str) else source
     target_unit = parse_unit(target) if isinstance(target, str) else target
     if not compatible(source_unit, target_unit):
@@ -137,25 +193,80 @@ def convert(values: np.ndarray, source: str | pint.Unit, target: str | pint.Unit
     array = np.asarray(values, dtype=np.float64)
     if source_unit == target_unit:
         return array
-    return UREG.Quantity(array, source_unit).to(target_unit).magnitude
+    return registry().Quantity(array, source_unit).to(target_unit).magnitude
 
 
 def to_si(values: np.ndarray, source: str | pint.Unit) -> tuple[np.ndarray, str]:
     """Convert ``values`` in ``source`` units to SI; return the values and the SI unit name."""
+    quick = common_factor(source) if isinstance(source, str) else None
+    if quick is not None:
+        return _times(np.asarray(values, dtype=np.float64), quick[0]), quick[1]
     source_unit = parse_unit(source) if isinstance(source, str) else source
     target = si_unit_of(source_unit)
     return convert(values, source_unit, _si_parse(target)), target
+
+
+def scaled_to_si(raw: np.ndarray, unit: str, scale: float | str = 1.0,
+                 offset: float | str = 0.0, target: str | None = None) -> tuple[np.ndarray, str]:
+    """``raw * scale + offset`` in ``unit``, converted to ``target`` (default SI); the values and
+    the target's name.
+
+    ``scale`` and ``offset`` are numbers or texts with units (``"0.1 deg/percent"``, ``"-3 deg"``;
+    a number's offset is in ``unit`` times the scale's unit).
+
+    Raises
+    ------
+    UnitError
+        If a unit is unknown, a scale or offset does not parse or does not add up, or the result
+        does not convert to ``target``.
+    """
+    values = np.asarray(raw, dtype=np.float64)
+    plain = not isinstance(scale, str) and not isinstance(offset, str)
+    quick = common_factor(unit, target) if plain else None
+    if quick is not None:
+        values = values * float(scale) if float(scale) != 1 else values
+        values = values + float(offset) if float(offset) != 0 else values
+        return _times(values, quick[0]), quick[1]
+    from pint.errors import PintError
+
+    try:
+        scale_q = _quantity(scale)
+        scaled_unit = parse_unit(unit) * scale_q.units
+        if scale_q.magnitude != 1:
+            values = values * scale_q.magnitude
+        shift = _quantity(offset, default_unit=scaled_unit).to(scaled_unit).magnitude
+        if shift != 0:
+            values = values + shift
+        target = target or si_unit_of(scaled_unit)
+        return convert(values, scaled_unit, "dimensionless" if target == "1" else target), target
+    except PintError as exc:  # a scale or offset that does not parse or does not add up
+        raise UnitError(str(exc)) from exc
+
+
+def _quantity(value: float | str, default_unit: pint.Unit | None = None) -> pint.Quantity:
+    if isinstance(value, str):
+        return registry().Quantity(value)
+    return registry().Quantity(float(value), default_unit or "dimensionless")
+
+
+def _times(values: np.ndarray, factor: float) -> np.ndarray:
+    return values if factor == 1 else values * factor
 
 
 def _si_parse(name: str) -> pint.Unit:
     return parse_unit("dimensionless" if name == "1" else name)
 
 
+@lru_cache(maxsize=1024)
 def derivative_unit(output_unit: str, normalizer: str, input_unit: str) -> str:
-    """SI unit of d(output / normalizer) / d(input), radians dropped (``1/s``, ``m/s^2``)."""
-    quantity = UREG.Quantity(1.0, parse_unit(output_unit) / parse_unit(normalizer)
-                             / parse_unit(input_unit)).to_base_units()
-    powers = {UREG.get_symbol(n): p for n, p in quantity.unit_items() if n != "radian"}
+    """SI unit of d(output / normalizer) / d(input), radians dropped (``1/s``, ``m/s^2``, and
+    ``N m`` for a moment per radian rather than ``kg m^2/s^2``)."""
+    quantity = registry().Quantity(1.0, parse_unit(output_unit) / parse_unit(normalizer)
+                                   / parse_unit(input_unit)).to_base_units()
+    for name in _PREFERRED:
+        if quantity.dimensionality == parse_unit(name).dimensionality:
+            return name
+    powers = {registry().get_symbol(n): p for n, p in quantity.unit_items() if n != "radian"}
 
     def product(items):
         return " ".join(n if abs(p) == 1 else f"{n}^{abs(p):g}" for n, p in items)

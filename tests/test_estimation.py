@@ -124,7 +124,7 @@ def test_a_dataframe_gives_the_units_of_a_table(flight):
     dimensional = estimate(frame, **options).set_index("derivative")
     # no aircraft: the loads are not normalized, the values are dimensional, in SI
     assert dimensional.loc["X_u", "unit"] == "kg/s"
-    assert dimensional.loc["M_theta1s", "unit"] == "kg m^2/s^2"  # N m per rad
+    assert dimensional.loc["M_theta1s", "unit"] == "N m"  # per rad
     assert_allclose(dimensional["value"], from_table.set_index("derivative")["dimensional"],
                     rtol=1e-9)
     frame.attrs["aircraft"] = json.loads(table.schema.metadata[b"flightlog.aircraft"])

@@ -1,5 +1,6 @@
 """What the CLI loads before it does anything: `flightlog --help` and the command list import
-none of the numerical stack, and `flightlog ingest` does not import pandas."""
+none of the numerical stack, and `flightlog ingest` of a recording in common units imports
+neither pandas nor pint (nor, through pint, dask)."""
 
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ def test_help_and_every_command_help_load_no_numerical_library():
     assert loaded_after(["batch", "--help"]) & set(HEAVY) == set()
 
 
-def test_ingest_does_not_import_pandas(tmp_path):
+def test_ingest_imports_neither_pandas_nor_pint(tmp_path):
     from pathlib import Path
 
     fixture = Path(__file__).resolve().parent.parent / "fixtures" / "bo105_80kt_3211"
@@ -33,3 +34,5 @@ def test_ingest_does_not_import_pandas(tmp_path):
                            str(fixture.with_suffix(".map.toml")), "-o",
                            str(tmp_path / "flight.parquet"), "--quiet"])
     assert "pyarrow" in loaded and "pandas" not in loaded
+    # the fixture's map is in deg, deg/s, m/s and m/s^2: flightlog.units.COMMON_SI
+    assert {"pint", "dask", "google"} & loaded == set()

@@ -5,7 +5,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from flightlog import UnitError
-from flightlog.units import compatible, convert, parse_unit, to_si
+from flightlog.units import COMMON_SI, compatible, convert, parse_unit, registry, si_unit_of, to_si
 
 # unit, SI unit, value of 1 unit in SI (from the definitions, not from pint)
 CONVERSIONS = [
@@ -24,6 +24,18 @@ def test_to_si(unit, si, factor):
     values, name = to_si(np.array([0.0, 1.0, -2.5]), unit)
     assert name == si
     assert_allclose(values, np.array([0.0, 1.0, -2.5]) * factor, rtol=1e-12)
+
+
+@pytest.mark.parametrize("unit", sorted(COMMON_SI))
+def test_the_units_converted_without_pint_convert_as_pint_does(unit):
+    si, factor = COMMON_SI[unit]
+    pint_unit = parse_unit(unit)
+    assert si_unit_of(pint_unit) == si
+    in_si = registry().Quantity(1.0, pint_unit).to(parse_unit(
+        "dimensionless" if si == "1" else si)).magnitude
+    assert float(factor) == pytest.approx(in_si, rel=1e-15, abs=0)
+    values, name = to_si(np.array([1.0, -2.5]), unit)
+    assert name == si and values.tolist() == [float(factor), -2.5 * float(factor)]
 
 
 def test_percent_is_not_an_angle():

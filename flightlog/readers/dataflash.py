@@ -52,7 +52,7 @@ from flightlog.readers.raw import (
     check_distinct,
     isolated_times,
 )
-from flightlog.units import UREG, compatible, convert, parse_unit
+from flightlog.units import compatible, convert, parse_unit, registry
 
 TIME_FIELDS = {"TimeUS": 1, "TimeMS": 1000}  # [us per count]
 INSTANCE_FIELDS = ("I", "Instance")
@@ -444,7 +444,7 @@ def _with_file_unit(path: Path, spec: SignalSpec, file_unit: tuple[str, float] |
         if not compatible(given, known):
             raise UnitError(f"{where}: the map's unit {spec.unit!r} does not convert to the "
                             f"file's {_label(name, mult)!r}")
-        file_in_given = float(UREG.Quantity(mult, known).to(given).magnitude)
+        file_in_given = float(registry().Quantity(mult, known).to(given).magnitude)
         if not np.isclose(file_in_given, 1.0, rtol=1e-6):
             warnings.warn(f"{where}: the map's unit {spec.unit!r} differs from the file's "
                           f"{_label(name, mult)!r}; the map's is used", FlightLogWarning,

@@ -272,9 +272,10 @@ def _use_chunk(number: int, records: bytes | None, offsets: dict[int, np.ndarray
     for cid, positions in offsets.items():
         counts[cid] = counts.get(cid, 0) + positions.size
         if cid in blocks and records is not None:
-            positions = np.sort(positions)
             if positions.size > 1 and not (np.diff(positions) > 0).all():
-                raise NotFast("message index repeats a message")
+                positions = np.sort(positions)  # written in log-time order, not file order
+                if not (np.diff(positions) > 0).all():
+                    raise NotFast("message index repeats a message")
             _decode_block(records, number, cid, positions, blocks[cid])
 
 

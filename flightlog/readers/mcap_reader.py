@@ -27,8 +27,6 @@ from typing import Any
 import numpy as np
 from mcap.decoder import DecoderFactory
 from mcap.records import Schema
-from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
-from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from flightlog.channel_map import ChannelMap, SignalSpec, parse_field_path
 from flightlog.errors import ChannelMapError, DataLossWarning, FlightLogWarning, RecordingError
@@ -54,6 +52,9 @@ class JsonDecoderFactory(DecoderFactory):
 
 def decoder_factories() -> tuple[DecoderFactory, ...]:
     """Fresh factories for one file: theirs cache decoders by schema id, which is per file."""
+    from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+    from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
+
     return (JsonDecoderFactory(), ProtobufDecoderFactory(), Ros2DecoderFactory())
 
 

@@ -18,9 +18,7 @@ from itertools import chain
 from typing import Any
 
 import numpy as np
-from google.protobuf import descriptor_pb2, message_factory
 from mcap.records import Channel, Schema
-from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 
 from flightlog.channel_map import TimeSpec, parse_field_path
 from flightlog.errors import ChannelMapError, FlightLogError
@@ -207,6 +205,8 @@ class ProtobufColumns(PayloadColumns):
     """
 
     def __init__(self, channel: Channel, schema: Schema, paths: list[FieldPath], time: TimeSpec):
+        from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+
         super().__init__(paths, time)
         parse = ProtobufDecoderFactory().decoder_for(channel.message_encoding, schema)
         descriptor = parse(b"").DESCRIPTOR
@@ -256,6 +256,8 @@ class ProtobufColumns(PayloadColumns):
 
 def _batch_class(descriptor: Any) -> type:
     """A message ``{ repeated <descriptor> items = 1; }`` in the descriptor's own pool."""
+    from google.protobuf import descriptor_pb2, message_factory
+
     field_type = descriptor_pb2.FieldDescriptorProto
     name = f"flightlog_batch_{descriptor.full_name}"
     pool = descriptor.file.pool

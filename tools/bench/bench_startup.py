@@ -6,7 +6,9 @@
   ``iter_messages`` + ``json.loads`` + pandas, writing nothing);
 - the imports ``flightlog ingest`` does before it reads the first byte (``-X importtime``).
 
-Best of ``--repeat`` runs each, in one run.
+Best of ``--repeat`` runs each, in one run. Every process may write its bytecode cache
+(``PYTHONDONTWRITEBYTECODE`` is cleared), so from the second run on flightlog starts from
+compiled modules, as an installed program does (pip compiles them on install).
 
     python -m tools.bench.bench_startup [--repeat 5] [--minutes 15] [--cache DIR]
 """
@@ -14,6 +16,7 @@ Best of ``--repeat`` runs each, in one run.
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -25,6 +28,7 @@ from tools.bench.machine import machine
 
 HERE = Path(__file__).resolve().parent
 FLIGHTLOG = Path(sys.executable).with_name("flightlog")
+CACHING = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
 def best_of(repeat: int, command: list[str]) -> float:
@@ -32,7 +36,7 @@ def best_of(repeat: int, command: list[str]) -> float:
     times = []
     for _ in range(repeat):
         start = time.perf_counter()
-        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+        subprocess.run(command, check=True, stdout=subprocess.DEVNULL, env=CACHING)
         times.append(time.perf_counter() - start)
     return min(times)
 
@@ -40,7 +44,8 @@ def best_of(repeat: int, command: list[str]) -> float:
 def import_seconds(command: list[str]) -> float:
     """Cumulative import time of the modules ``command`` (a flightlog CLI call) loads. [s]"""
     found = subprocess.run([sys.executable, "-X", "importtime", "-m", "flightlog.cli",
-                            *command], capture_output=True, text=True, check=True).stderr
+                            *command], capture_output=True, text=True, check=True,
+                           env=CACHING).stderr
     total = 0
     for line in found.splitlines():  # "import time: self | cumulative | <indent>module"
         parts = line.split("|")
