@@ -32,6 +32,12 @@ from flightlog.errors import FlightLogError, FlightLogWarning
 # numpy, pyarrow, pint, scikit-learn, scipy and matplotlib are imported by the commands that
 # use them, so that `flightlog --help` starts fast and each command loads only what it needs
 METHODS = ("rbfn", "ols", "oem", "fem", "fdee", "both", "all")
+#: The columns an estimate fits, as ``estimate`` and ``review --estimate`` take them.
+INPUTS_OPTION = click.option(
+    "--inputs", help="Comma-separated input columns [SI]. Default: u,v,w,p,q,r and the "
+                     "aircraft's controls (BO 105: theta0,theta1s,theta1c,theta0tr).")
+OUTPUTS_OPTION = click.option(
+    "--outputs", help="Comma-separated output columns [SI]. Default: X,Y,Z,L,M,N.")
 #: Commands defined in the packages they belong to, as "module:function", imported when used.
 PACKAGE_COMMANDS = {
     "batch": "flightlog.campaign.cli_batch:batch_command",
@@ -240,10 +246,8 @@ def _cutoff(text: str | None) -> float | None:
                    "alone, trim and biases out by construction), rbfn and ols side by side "
                    "(both), or rbfn, ols and oem (all).")
 @click.option("--window", help="Only samples in T0:T1 [s].")
-@click.option("--inputs", help="Comma-separated input columns [SI]. Default: u,v,w,p,q,r and "
-                               "the aircraft's controls (BO 105: theta0,theta1s,theta1c,"
-                               "theta0tr).")
-@click.option("--outputs", help="Comma-separated output columns [SI]. Default: X,Y,Z,L,M,N.")
+@INPUTS_OPTION
+@OUTPUTS_OPTION
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of the network and the bootstrap.")
 @click.option("--segments", "segments_paths", multiple=True,
@@ -468,6 +472,8 @@ def _verify_frequency(table, derivatives, chosen, method: str, response_path: Pa
 @click.option("--estimate", "compute", is_flag=True,
               help="Segment FLIGHT and estimate on its 3211s (or on the whole flight if it has "
                    "none) here, and show the derivative traces and fits too.")
+@INPUTS_OPTION
+@OUTPUTS_OPTION
 @click.option("--decimate", type=click.IntRange(min=1),
               help="Keep every N-th sample of every series (a gap if any sample it stands for "
                    "is null). Default: every sample.")
@@ -477,7 +483,8 @@ def _verify_frequency(table, derivatives, chosen, method: str, response_path: Pa
                    "plot and summary in a tab of its own; may be given several times.")
 def review_command(flight: Path, mapping: Path | None, aircraft: str | None, output: Path,
                    derivatives_path: Path | None, segments_path: Path | None, compute: bool,
-                   decimate: int | None, response_paths: tuple[Path, ...]) -> None:
+                   inputs: str | None, outputs: str | None, decimate: int | None,
+                   response_paths: tuple[Path, ...]) -> None:
     """Write FLIGHT as a Rerun recording that opens on a ready layout.
 
     Signals by group, manoeuvres, derivatives and documents; FLIGHT is a flight table
@@ -488,7 +495,9 @@ def review_command(flight: Path, mapping: Path | None, aircraft: str | None, out
     if output.suffix == "":
         output = output.with_suffix(".rrd")
     table = open_flight(flight, mapping, aircraft)
-    extra: dict = {}
+    shown: dict = {"derivatives": derivatives_path, "segments": segments_path}
+    if (inputs or outputs) and not compute:
+        raise click.UsageError("--inputs and --outputs choose the columns of --estimate")
     if compute:
         if derivatives_path or segments_path:
             raise click.UsageError("--estimate computes segments and derivatives; "
@@ -499,14 +508,14 @@ def review_command(flight: Path, mapping: Path | None, aircraft: str | None, out
         found = segment(table)
         chosen = found[found["kind"] == "3211"]
         estimate = estimate_flight(table, segments=chosen if len(chosen) else None,
+                                   inputs=parse_names(inputs), outputs=parse_names(outputs),
                                    with_fits=True)
-        extra = {"segments": found, **from_estimate(estimate)}
+        shown = {"segments": found, **from_estimate(estimate)}
     names = [p.stem for p in response_paths]
     if len(set(names)) < len(names):
         raise click.UsageError("--response files need different names (each names its tab)")
-    write_review(table, output, derivatives=derivatives_path, segments=segments_path,
-                 decimate=decimate, responses=dict(zip(names, response_paths, strict=True)),
-                 **extra)
+    write_review(table, output, decimate=decimate,
+                 responses=dict(zip(names, response_paths, strict=True)), **shown)
     stdout.print(f"wrote {output} ({table.num_rows} rows, {table.num_columns - 1} signals); "
                  f"open it with: rerun {output}")
 

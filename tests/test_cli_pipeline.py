@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow.parquet as pq
 import pytest
 
 from flightlog.cli import main
@@ -99,6 +100,10 @@ def test_segment_estimate_verify_review_on_a_simulated_flight(simulated, tmp_pat
     (["estimate", "FLIGHT", "--lowpass", "-1"], 2, "cutoff must be positive"),
     (["estimate", "FLIGHT", "--outputs", "pdot", "--inputs", "p", "--lowpass", "500"], 1,
      "Nyquist frequency of the flight table"),
+    (["review", "FLIGHT", "-o", "x.rrd", "--inputs", "q"], 2,
+     "--inputs and --outputs choose the columns of --estimate"),
+    (["review", "FLIGHT", "-o", "x.rrd", "--estimate", "--inputs", "u,beta"], 1,
+     "no column beta"),
 ])
 def test_bad_pipeline_requests(tmp_path, capsys, args, code, message):
     flight = FIXTURES / "bo105_80kt_3211.csv"
@@ -107,6 +112,27 @@ def test_bad_pipeline_requests(tmp_path, capsys, args, code, message):
     got, _, err = run(capsys, *args)
     assert got == code and message in err, err
     assert not list(tmp_path.iterdir())
+
+
+def test_review_estimates_on_the_columns_it_is_given(tmp_path, capsys):
+    """``review --estimate`` on a table without u, v, w: the inputs are chosen, and the
+    recording holds the segments, each derivative's trace and estimate, and the fits."""
+    from rerun.chunk import RrdReader
+
+    fixture = FIXTURES / "bo105_80kt_3211"
+    table = tmp_path / "flight.parquet"
+    assert run(capsys, "ingest", fixture.with_suffix(".mcap"), "--map",
+               fixture.with_suffix(".map.toml"), "-o", table, "--quiet")[0] == 0
+    flight = pq.read_table(table)
+    pq.write_table(flight.drop_columns(["u", "v", "w"]), table)
+    review = tmp_path / "review.rrd"
+    code, out, err = run(capsys, "review", table, "--estimate", "--inputs", "q,theta1s",
+                         "--outputs", "M", "-o", review)
+    assert code == 0, err
+    paths = {chunk.entity_path
+             for chunk in RrdReader(review).stream().collect().stream().to_chunks()}
+    assert {p for p in paths if "M_theta1s" in p} and {p for p in paths if "M_u" in p} == set()
+    assert any(p.startswith("/segments") for p in paths), sorted(paths)
 
 
 def test_segments_of_another_flight_are_refused(tmp_path, capsys):
