@@ -66,17 +66,13 @@ import scipy.signal
 import scipy.stats
 
 from estimator.output_error import (
-    MARQUARDT,
     ConvergenceError,
     _coloured_middle,
     _correlated,
     _correlation_lag,
-    _finite_cost,
-    _ml_cost,
     _normal_equations,
     _relax,
-    _weighted_cost,
-    marquardt_step,
+    relaxation_fit,
 )
 
 #: The sensors that drive the kinematics, in the column order of ``imu``.
@@ -502,40 +498,13 @@ def reconstruct_flight_path(
     v = residual(simulate(theta, x0))
     if not all(np.isfinite(r).all() for r in v):
         raise ConvergenceError("the start values give a non-finite reconstruction")
-    whitener = _relax(v, n, "diagonal")
-    history = [_ml_cost(whitener)]
-    marquardt, converged, message, moved = MARQUARDT[0], False, "", np.inf
-    iterations = 0
-    for iterations in range(1, max_iterations + 1):  # noqa: B007 (reported)
-        responses = simulate(theta, x0, sensitivity=True)
-        information, gradient = _normal_equations(responses, v, whitener, n_par, 6)
-        scale = np.sqrt(np.diag(information))
-        scale[scale == 0] = 1.0
-        scaled = information / np.outer(scale, scale)
-        cost = _weighted_cost(v, whitener)
-        def tried(step, theta=theta, x0=x0, whitener=whitener):
-            trial_theta, trial_x0 = theta + step[:n_par], x0 + step[n_par:].reshape(x0.shape)
-            trial = residual(simulate(trial_theta, trial_x0))
-            return _finite_cost(trial, whitener), (trial_theta, trial_x0, trial)
-
-        step, (trial_theta, trial_x0, trial), marquardt = marquardt_step(
-            scaled, gradient, scale, marquardt, cost, tried)
-        if marquardt > MARQUARDT[2]:
-            converged, message = True, "no step lowers the cost"
-            break
-        theta, x0, v = trial_theta, trial_x0, trial
-        whitener = _relax(v, n, "diagonal")
-        history.append(_ml_cost(whitener))
-        moved = float(np.max(np.abs(step) / np.sqrt(np.clip(
-            np.diag(scipy.linalg.pinvh(information)), np.finfo(float).tiny, None))))
-        if moved < tolerance:
-            converged, message = True, (f"largest step {moved:.1e} of its Cramér-Rao bound "
-                                        f"< {tolerance:g}")
-            break
-    if not converged:
+    fit = relaxation_fit(theta, x0, v, simulate, residual, lambda v: _relax(v, n, "diagonal"),
+                         n_par, 6, max_iterations, tolerance)
+    if not fit.converged:
         raise ConvergenceError(
             f"flight-path reconstruction did not converge in {max_iterations} iterations (the "
-            f"last step moved a parameter by {moved:.2g} of its Cramér-Rao bound)")
+            f"last step moved a parameter by {fit.moved:.2g} of its Cramér-Rao bound)")
+    theta, x0, v, whitener = fit.theta, fit.x0, fit.v, fit.whitener
     responses = simulate(theta, x0, sensitivity=True)
     information, _ = _normal_equations(responses, v, whitener, n_par, 6)
     bound = scipy.linalg.pinvh(information)
@@ -558,8 +527,8 @@ def reconstruct_flight_path(
         x0=x0, outputs=outputs, fit=np.concatenate([r.outputs for r in responses]),
         states=model.states(theta[None], x0[None])[0],
         noise_covariance=np.linalg.inv(whitener.T @ whitener), residual_lags=lags,
-        reference=reference, iterations=iterations, cost=history[-1], history=history,
-        converged=True, message=message)
+        reference=reference, iterations=fit.iterations, cost=fit.history[-1],
+        history=fit.history, converged=True, message=fit.message)
 
 
 def _spans(n: int, length: int) -> list[slice]:

@@ -269,42 +269,14 @@ def output_error(
     v = residual(simulate(theta, x0))
     if not all(np.isfinite(r).all() for r in v):
         raise ConvergenceError("the start values give a non-finite response of the model")
-    whitener = _relax(v, n_total, noise)
-    history = [_ml_cost(whitener)]
-    marquardt, converged, message = MARQUARDT[0], False, ""
-    iterations = 0
-    for iterations in range(1, max_iterations + 1):  # noqa: B007 (reported)
-        responses = simulate(theta, x0, sensitivity=True)
-        information, gradient = _normal_equations(responses, v, whitener, n_par, nx)
-        scale = np.sqrt(np.diag(information))
-        scale[scale == 0] = 1.0
-        scaled = information / np.outer(scale, scale)
-        cost = _weighted_cost(v, whitener)
-        def tried(step, theta=theta, x0=x0, whitener=whitener):
-            trial_theta = theta + step[:n_par]
-            trial_x0 = x0 + step[n_par:].reshape(x0.shape)
-            trial = residual(simulate(trial_theta, trial_x0))
-            return _finite_cost(trial, whitener), (trial_theta, trial_x0, trial)
-
-        step, (trial_theta, trial_x0, trial), marquardt = marquardt_step(
-            scaled, gradient, scale, marquardt, cost, tried)
-        if marquardt > MARQUARDT[2]:
-            # no step, however short, lowers the cost: a minimum
-            converged, message = True, "no step lowers the cost"
-            break
-        theta, x0, v = trial_theta, trial_x0, trial
-        whitener = _relax(v, n_total, noise)
-        history.append(_ml_cost(whitener))
-        moved = float(np.max(np.abs(step) / np.sqrt(np.clip(
-            np.diag(scipy.linalg.pinvh(information)), np.finfo(float).tiny, None))))
-        if moved < tolerance:
-            converged, message = True, (f"largest step {moved:.1e} of its Cramér-Rao bound "
-                                        f"< {tolerance:g}")
-            break
-    if not converged:
+    fit = relaxation_fit(theta, x0, v, simulate, residual,
+                         lambda v: _relax(v, n_total, noise), n_par, nx, max_iterations,
+                         tolerance)
+    if not fit.converged:
         raise ConvergenceError(
             f"output error did not converge in {max_iterations} iterations (the last step moved "
-            f"a parameter by {moved:.2g} of its Cramér-Rao bound; tolerance {tolerance:g})")
+            f"a parameter by {fit.moved:.2g} of its Cramér-Rao bound; tolerance {tolerance:g})")
+    theta, x0, v, whitener = fit.theta, fit.x0, fit.v, fit.whitener
 
     responses = simulate(theta, x0, sensitivity=True)
     information, _ = _normal_equations(responses, v, whitener, n_par, nx)
@@ -332,8 +304,67 @@ def output_error(
         correlated=_correlated(model.parameters, correlation), x0=x0,
         noise_covariance=np.linalg.inv(whitener.T @ whitener),
         fits=[r.outputs for r in responses], residual_lags=lags,
-        iterations=iterations, cost=history[-1], history=history, converged=True,
-        message=message, confidence_level=confidence_level)
+        iterations=fit.iterations, cost=fit.history[-1], history=fit.history, converged=True,
+        message=fit.message, confidence_level=confidence_level)
+
+
+@dataclass
+class Relaxed:
+    """Where :func:`relaxation_fit` stopped."""
+
+    theta: np.ndarray
+    x0: np.ndarray  # (records, nx)
+    v: list[np.ndarray]  # the residuals of each record
+    whitener: np.ndarray  # W with W^T W = R^-1
+    history: list[float]  # the likelihood's ln det R part after each relaxation
+    iterations: int
+    converged: bool
+    message: str
+    moved: float  # the last step's largest move, in Cramér-Rao bounds
+
+
+def relaxation_fit(theta: np.ndarray, x0: np.ndarray, v: list[np.ndarray], simulate, residual,
+                   relax, n_par: int, nx: int, max_iterations: int,
+                   tolerance: float) -> Relaxed:
+    """Levenberg-Marquardt steps on the parameters and initial states, R relaxed after each,
+    until a step moves no parameter by more than ``tolerance`` of its Cramér-Rao bound or no
+    step lowers the cost (the module docstring).
+
+    ``simulate(theta, x0, sensitivity)`` gives each record's responses, ``residual`` their
+    residuals ``v`` (those of the start given), ``relax(v)`` the whitener of R.
+    """
+    whitener = relax(v)
+    history = [_ml_cost(whitener)]
+    marquardt, moved = MARQUARDT[0], np.inf
+    for iterations in range(1, max_iterations + 1):
+        responses = simulate(theta, x0, sensitivity=True)
+        information, gradient = _normal_equations(responses, v, whitener, n_par, nx)
+        scale = np.sqrt(np.diag(information))
+        scale[scale == 0] = 1.0
+        scaled = information / np.outer(scale, scale)
+        cost = _weighted_cost(v, whitener)
+
+        def tried(step, theta=theta, x0=x0, whitener=whitener):
+            trial_theta = theta + step[:n_par]
+            trial_x0 = x0 + step[n_par:].reshape(x0.shape)
+            trial = residual(simulate(trial_theta, trial_x0))
+            return _finite_cost(trial, whitener), (trial_theta, trial_x0, trial)
+
+        step, (trial_theta, trial_x0, trial), marquardt = marquardt_step(
+            scaled, gradient, scale, marquardt, cost, tried)
+        if marquardt > MARQUARDT[2]:  # no step, however short, lowers the cost: a minimum
+            return Relaxed(theta, x0, v, whitener, history, iterations, True,
+                           "no step lowers the cost", moved)
+        theta, x0, v = trial_theta, trial_x0, trial
+        whitener = relax(v)
+        history.append(_ml_cost(whitener))
+        moved = float(np.max(np.abs(step) / np.sqrt(np.clip(
+            np.diag(scipy.linalg.pinvh(information)), np.finfo(float).tiny, None))))
+        if moved < tolerance:
+            return Relaxed(theta, x0, v, whitener, history, iterations, True,
+                           f"largest step {moved:.1e} of its Cramér-Rao bound < {tolerance:g}",
+                           moved)
+    return Relaxed(theta, x0, v, whitener, history, max_iterations, False, "", moved)
 
 
 def _correlation_lag(residuals: np.ndarray) -> int:
