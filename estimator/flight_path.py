@@ -42,10 +42,13 @@ Some errors are near the same in the data: on a flight near the level an attitud
 tilts gravity as an accelerometer bias does (``b_ax ~ -g d_theta``, ``b_ay ~ g d_phi``), and
 a scale factor of a signal that stays near a constant (``az`` near ``-g``, ``u`` near the
 speed) is told from its bias only by the manoeuvres' excursions. Their bounds say so, and
-:attr:`FlightPathResult.correlated` names the pairs. The bounds do not know the noise of the
-accelerometers and gyros, integrated into the states: on a simulated flight with 1 % noise
-on every signal the errors of a clean flight's estimates reach 5 bounds along those weak
-directions (within 3 elsewhere).
+:attr:`FlightPathResult.correlated` names the pairs. The likelihood takes the accelerometers
+and gyros as exact; their noise, integrated into the states, moves the estimates along those
+weak directions more than the residuals show. ``imu_noise`` adds that share of the
+covariance, ``M^-1 E[g g^T] M^-1`` with ``g = sum_k S_k^T R^-1 dy_k`` the gradient of the
+outputs' change ``dy`` under the noise, from draws of it. On a simulated flight with 1 % noise
+on every signal the errors of a clean flight's estimates reach 5.0 bounds without it and
+2.3 with it (``tests/test_check.py``).
 
 References
 ----------
@@ -73,6 +76,7 @@ from estimator.output_error import (
     _normal_equations,
     _relax,
     relaxation_fit,
+    whitened_sensitivities,
 )
 
 #: The sensors that drive the kinematics, in the column order of ``imu``.
@@ -81,6 +85,8 @@ INPUTS = ("ax", "ay", "az", "p", "q", "r")
 STATES = ("u", "v", "w", "phi", "theta", "psi")
 KINDS = ("bias", "scale", "shift")
 STANDARD_GRAVITY = 9.80665  # [m/s^2]
+#: Draws of the IMU noise for its share of the covariance (``imu_noise``).
+IMU_NOISE_DRAWS = 200
 #: Forward-difference steps, relative to each parameter's typical size. [-]
 _STEP = 1e-6
 
@@ -406,6 +412,9 @@ def reconstruct_flight_path(
     tolerance: float = 0.05,
     residuals: str = "coloured",
     span: float = 10.0,
+    imu_noise: np.ndarray | None = None,
+    noise_draws: int = IMU_NOISE_DRAWS,
+    seed: int = 0,
 ) -> FlightPathResult:
     """Estimate the sensors' errors that make the kinematics agree with the measurements.
 
@@ -440,6 +449,16 @@ def reconstruct_flight_path(
         does not model, and over a whole flight it makes the bounds optimistic (on a
         simulated 70 s flight with 1 % noise, errors of 5-12 bounds at one span, within
         3 at 10 s spans). [s]
+    imu_noise : array (6,), optional
+        Standard deviation of white noise on each of ``imu``'s columns at each sample
+        [m/s^2, rad/s]. Integrated, it moves the estimates more than the residuals show; its
+        share of the covariance is added, propagated to first order through the estimate
+        from ``noise_draws`` draws of that noise (seeded by ``seed``): each draw's change of
+        the outputs, projected as the Gauss-Newton step would take it.
+    noise_draws : int
+        Draws of the IMU noise; the added variances are within about ``sqrt(2 / draws)`` of
+        their value (10 % at the default).
+    seed : int
 
     Raises
     ------
@@ -511,6 +530,10 @@ def reconstruct_flight_path(
     lags = [_correlation_lag(r) for r in v]
     covariance = bound if residuals == "white" else \
         bound @ _coloured_middle(responses, v, whitener, n_par, 6, lags) @ bound
+    if imu_noise is not None and np.any(imu_noise):
+        covariance = covariance + bound @ _imu_noise_middle(
+            model, theta, x0, responses, whitener, np.asarray(imu_noise, dtype=float),
+            noise_draws, seed) @ bound
     # gains and offsets of the inputs back to scale factors and biases (delta method)
     jacobian = model.external_jacobian(theta)
     covariance = jacobian @ covariance[:n_par, :n_par] @ jacobian.T
@@ -529,6 +552,24 @@ def reconstruct_flight_path(
         noise_covariance=np.linalg.inv(whitener.T @ whitener), residual_lags=lags,
         reference=reference, iterations=fit.iterations, cost=fit.history[-1],
         history=fit.history, converged=True, message=fit.message)
+
+
+def _imu_noise_middle(model: _Model, theta: np.ndarray, x0: np.ndarray, responses,
+                      whitener: np.ndarray, imu_noise: np.ndarray, draws: int,
+                      seed: int) -> np.ndarray:
+    """``E[g g^T]`` of the gradient ``g = sum_k S_k^T R^-1 dy_k`` that white IMU noise gives
+    through the outputs' change ``dy`` (the middle of ``M^-1 E[g g^T] M^-1``), from draws."""
+    rng = np.random.default_rng(seed)
+    at = model.outputs(theta[None], x0[None])[0]
+    whitened = whitened_sensitivities(responses, whitener, len(theta), 6)
+    gradients = np.zeros((draws, len(theta) + 6 * len(model.spans)))
+    for draw in gradients:
+        noisy = _Model(model.imu + rng.normal(size=model.imu.shape) * imu_noise,
+                       model.outputs_, model.free, model.dt, model.gravity, model.spans)
+        change = noisy.outputs(theta[None], x0[None])[0] - at
+        for (columns, s), span in zip(whitened, model.spans, strict=True):
+            draw[columns] += s.T @ (whitener @ change[span].T).ravel()
+    return gradients.T @ gradients / draws
 
 
 def _spans(n: int, length: int) -> list[slice]:

@@ -446,12 +446,19 @@ def _normal_equations(responses, v, whitener, n_par, nx):
     record's initial state."""
     size = n_par + nx * len(responses)
     information, gradient = np.zeros((size, size)), np.zeros(size)
-    for r, (resp, resid) in enumerate(zip(responses, v, strict=True)):
-        columns = np.r_[np.arange(n_par), n_par + nx * r + np.arange(nx)]
-        s = np.tensordot(whitener, resp.sensitivity, axes=(1, 0)).reshape(-1, len(columns))
+    for (columns, s), resid in zip(whitened_sensitivities(responses, whitener, n_par, nx), v,
+                                   strict=True):
         information[np.ix_(columns, columns)] += np.dot(s.T, s)
         gradient[columns] += np.dot(s.T, (whitener @ resid.T).ravel())
     return information, gradient
+
+
+def whitened_sensitivities(responses, whitener, n_par, nx):
+    """Each record's columns (the parameters, then its initial state) and ``W S``, rows by
+    output then sample, as ``(whitener @ residual.T).ravel()`` orders a residual."""
+    return [(np.r_[np.arange(n_par), n_par + nx * r + np.arange(nx)],
+             np.tensordot(whitener, resp.sensitivity, axes=(1, 0)).reshape(
+                 -1, n_par + nx)) for r, resp in enumerate(responses)]
 
 
 def _coloured_middle(responses, v, whitener, n_par, nx, lags):

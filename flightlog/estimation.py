@@ -329,7 +329,7 @@ def _output_error(table, frame: pd.DataFrame, time: np.ndarray, mask: np.ndarray
     else:
         dt = float(np.median(np.diff(time)))
         # the likelihood takes the measured inputs as exact; their noise goes into the bounds
-        noise = {c: input_noise_level(columns[c][chosen], _white_noise_step(table, [c], dt))
+        noise = {c: input_noise_level(columns[c][chosen], white_noise_step(table, [c], dt))
                  for c in built.model.inputs if c not in pseudo}
         result = fit_output_error(time, columns | pseudo, chosen, built, trim,
                                   input_noise=noise)
@@ -379,7 +379,7 @@ def _fit_filter_error(time: np.ndarray, columns: dict[str, np.ndarray], mask: np
                           min(INPUT_LOWPASS, rate / 4))
         columns = columns | {c: smooth[:, k] for k, c in enumerate(measured)}
     data, dt = record_data(time, columns, mask, built, trim)
-    step = _white_noise_step(table, [*model.inputs, *model.outputs], dt)
+    step = white_noise_step(table, [*model.inputs, *model.outputs], dt)
     thinned = [(u[::step], z[::step]) for u, z in data]
     between = ["linear" if name.startswith(REMAINDER) else "held" for name in model.inputs]
     airspeed = [s for s in ("u", "v", "w") if s in model.states]
@@ -401,7 +401,7 @@ def _fit_filter_error(time: np.ndarray, columns: dict[str, np.ndarray], mask: np
     return replace(result, fits=fits)
 
 
-def _white_noise_step(table, names: list[str], dt: float) -> int:
+def white_noise_step(table, names: list[str], dt: float) -> int:
     """Every how many samples the slowest of the named columns' sensors gave one (1 where
     the table has no ingest report)."""
     report = table_metadata(table).get(META_REPORT, {}) if isinstance(table, pa.Table) \

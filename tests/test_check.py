@@ -2,10 +2,10 @@
 errors, a clean flight, and the real ATTAS record.
 
 The simulated flight is a BO 105 at 80 kt (Helisim), a 3211 on each control, 1 % noise on
-every measured signal (inputs and outputs alike). Its sensors have small apparent errors of
-their own (the accelerometers read a sample's end within the simulator's held step, the
-gyros' noise integrated): an injected error is found when the estimate has moved from the
-clean flight's by the injected amount within 3 of its standard deviations.
+every measured signal (inputs and outputs alike). The accelerometers' and gyros' noise,
+integrated, moves the estimates along the weak directions (an attitude bias against an
+accelerometer bias); its share is in the standard deviations, and an injected error is found
+when the estimate is within 3 of them of the injected value.
 """
 
 import re
@@ -64,6 +64,18 @@ def injected(frame: pd.DataFrame, errors: dict) -> pd.DataFrame:
     return frame
 
 
+def distances(check: pd.DataFrame, errors: dict) -> dict:
+    """Each estimate's distance from the injected error (or from none), in its std."""
+    out = {}
+    for sensor in check.index:
+        for kind, none in (("bias", 0.0), ("scale", 1.0), ("shift", 0.0)):
+            std = check.loc[sensor, f"{kind}_std"]
+            if np.isfinite(std):
+                out[sensor, kind] = (check.loc[sensor, kind]
+                                     - errors.get((sensor, kind), none)) / std
+    return out
+
+
 def test_clean_flight_all_sensors_agree(clean):
     assert clean["ok"].all(), clean
     # measured: scales within 0.003 of 1, shifts within 4 ms
@@ -71,20 +83,21 @@ def test_clean_flight_all_sensors_agree(clean):
     assert np.abs(clean["shift"]).max() < 0.01
     assert set(clean.loc[["ax", "ay", "az"], "unit"]) == {"m/s^2"}
     assert clean.loc["psi", "bias_std"] != clean.loc["psi", "bias_std"]  # not estimated
+    # every estimate within 3 std of no error: measured at most 2.3 (az shift, theta and ax
+    # biases); 5.0 with the bounds alone, without the IMU noise's share
+    far = {k: round(z, 2) for k, z in distances(clean, {}).items() if abs(z) > 2.6}
+    assert far == {}, far
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_injected_errors_found_within_three_std(flight, clean, case):
+def test_injected_errors_found_within_three_std(flight, case):
     errors = CASES[case]
     check = check_flight(injected(flight[0], errors), gravity=GRAVITY).set_index("sensor")
-    for (sensor, kind), value in errors.items():
-        found, std = check.loc[sensor, kind], check.loc[sensor, f"{kind}_std"]
-        if kind == "scale":
-            moved, expected = found / clean.loc[sensor, kind], value
-            std /= abs(clean.loc[sensor, kind])
-        else:
-            moved, expected = found - clean.loc[sensor, kind], value
-        assert abs(moved - expected) <= 3.0 * std, (sensor, kind, found, std)
+    found = distances(check, errors)
+    # measured: at most 2.1 std from the injected value (theta and ax biases); 4.9 with the
+    # bounds alone
+    assert all(abs(found[error]) <= 3.0 for error in errors), {
+        error: round(found[error], 2) for error in errors}
     flagged = {sensor for sensor, _ in errors}
     assert set(check.index[~check["ok"]]) == flagged, check
     notes = check["note"]

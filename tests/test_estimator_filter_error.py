@@ -23,7 +23,7 @@ from estimator import ConvergenceError, StateSpaceModel, output_error
 from estimator.filter_error import filter_error, turbulence_model
 from estimator.state_space import discretize
 from flightlog import FlightLogWarning, read_flight
-from flightlog.estimation import COLUMNS, PRIMARY, _white_noise_step, estimate_flight
+from flightlog.estimation import COLUMNS, PRIMARY, estimate_flight, white_noise_step
 from flightlog.sim.flights import fly, input_sequence
 from flightlog.sim.recording import write_recording
 from tools.fvsysid import attas_aileron_rudder, joined
@@ -188,8 +188,8 @@ def turbulent(tmp_path_factory):
             fem = estimate_flight(table, method="fem").derivatives
         errors["fem"].append(median_error(fem, derivatives))
     # velocities and attitude at 50 Hz in the 200 Hz table: one sample in four is white
-    assert _white_noise_step(table, ["u", "p", "X", "theta0"], 0.005) == 4
-    assert _white_noise_step(table, ["p", "X"], 0.005) == 2
+    assert white_noise_step(table, ["u", "p", "X", "theta0"], 0.005) == 4
+    assert white_noise_step(table, ["p", "X"], 0.005) == 2
     return fem, errors
 
 

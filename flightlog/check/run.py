@@ -29,6 +29,8 @@ from estimator.flight_path import (
 from estimator.prefilter import lowpass
 from flightlog import schema
 from flightlog.errors import EstimationError, SignalNotFoundError, UnitError
+from flightlog.estimation import white_noise_step
+from flightlog.perturbation_model import input_noise_level
 
 COLUMNS = ["sensor", "bias", "bias_std", "scale", "scale_std", "shift", "shift_std", "unit",
            "ok", "note"]
@@ -48,7 +50,8 @@ SPAN = 10.0  # [s]
 
 
 def check_flight(table: pa.Table | pd.DataFrame, *, gravity: float = STANDARD_GRAVITY,
-                 rate: float = RATE, span: float = SPAN) -> pd.DataFrame:
+                 rate: float = RATE, span: float = SPAN, imu_noise: bool = True
+                 ) -> pd.DataFrame:
     """Estimate every sensor's bias, scale factor and time shift; say which disagree.
 
     Parameters
@@ -63,6 +66,11 @@ def check_flight(table: pa.Table | pd.DataFrame, *, gravity: float = STANDARD_GR
         times the new rate). [Hz]
     span : float
         Each span of this length has its own initial state. [s]
+    imu_noise : bool
+        Estimate the accelerometers' and gyros' white noise from the data
+        (:func:`flightlog.perturbation_model.input_noise_level`, at each sensor's own rate)
+        and add what it does to the estimates, integrated, to their standard deviations
+        (``imu_noise`` of :func:`estimator.reconstruct_flight_path`).
 
     Returns
     -------
@@ -102,6 +110,10 @@ def check_flight(table: pa.Table | pd.DataFrame, *, gravity: float = STANDARD_GR
         raise EstimationError(f"no samples of {', '.join(columns)} to check")
     dt = float(np.median(np.diff(time)))
     factor = max(1, int(math.floor(1.0 / (dt * rate) + 1e-9)))
+    # white noise of the same low-frequency density at the decimated rate: 1/sqrt(factor)
+    noise = np.array([input_noise_level(values[:, k], white_noise_step(table, [name], dt))
+                      for k, name in enumerate(INPUTS)]) / np.sqrt(factor) if imu_noise \
+        else None
     if factor > 1:
         # anti-alias with unit gain at zero frequency (scipy.signal.decimate's Chebyshev
         # filter, run twice, reads every sensor 1.1 % low: a scale factor of 0.989)
@@ -112,7 +124,8 @@ def check_flight(table: pa.Table | pd.DataFrame, *, gravity: float = STANDARD_GR
                               f"{2 * span:g} s")
     try:
         result = reconstruct_flight_path(values[:, :len(INPUTS)], values[:, len(INPUTS):],
-                                         outputs, dt, gravity=gravity, span=span)
+                                         outputs, dt, gravity=gravity, span=span,
+                                         imu_noise=noise)
     except ConvergenceError as exc:
         raise EstimationError(str(exc)) from exc
     rows = []
