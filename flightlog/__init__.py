@@ -33,7 +33,7 @@ _LAZY = {
     "write_flight": "flightlog.ingest",
     "batch": "flightlog.campaign",
     "segment": "flightlog.segmentation",
-    "Thresholds": "flightlog.segmentation",
+    "Thresholds": "flightlog.segment_thresholds",
     "load_segments": "flightlog.segmentation",
     "estimate": "flightlog.estimation",
     "estimate_flight": "flightlog.estimation",

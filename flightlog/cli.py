@@ -182,7 +182,8 @@ def segment_command(flight: Path, mapping: Path | None, aircraft: str | None,
     """
     import math
 
-    from flightlog.segmentation import Thresholds, segment
+    from flightlog.segment_thresholds import Thresholds
+    from flightlog.segmentation import segment
 
     floors: dict[str, str] = {}
     for text in min_amplitudes:

@@ -26,7 +26,8 @@ from flightlog.cli import main
 from flightlog.errors import SignalNotFoundError, UnitError
 from flightlog.estimation import DEFAULT_INPUTS, default_inputs, estimate_flight
 from flightlog.schema import META_AIRCRAFT, field
-from flightlog.segmentation import Thresholds, segment
+from flightlog.segment_thresholds import Thresholds
+from flightlog.segmentation import segment
 
 FVSYSID = SHARED / "flight-data" / "fvsysid"
 HFB320 = FVSYSID / "hfb320_1_10.asc"

@@ -7,7 +7,8 @@ from manoeuvres import score
 from numpy.testing import assert_allclose
 
 from flightlog import SignalNotFoundError
-from flightlog.segmentation import Thresholds, segment
+from flightlog.segment_thresholds import Thresholds
+from flightlog.segmentation import segment
 from flightlog.sim.inputs import doublet, frequency_sweep, modified_3211, step
 from flightlog.sim.schedule import random_control_flight
 

@@ -16,7 +16,8 @@ import time
 import pandas as pd
 
 from flightlog.schema import CONTROLS
-from flightlog.segmentation import Thresholds, segment
+from flightlog.segment_thresholds import Thresholds
+from flightlog.segmentation import segment
 from flightlog.sim.schedule import RATE, random_control_flight
 
 
