@@ -1,6 +1,6 @@
 """Live: an MCAP followed while it is written (chunked, unchunked, cut mid-record);
 `flightlog watch` on a flight being written: each manoeuvre by least squares as its window
-closes and by both methods a second later, as the offline estimate of the finished file, the
+closes and by both methods 1.5 s later, as the offline estimate of the finished file, the
 CSV log and the Rerun recording written; a session stepped through a longer flight: its table
 ingest's, its segments the offline ones, its estimates the offline ones within their
 intervals; the segmenter's running median equal to scipy's on short records."""
@@ -116,7 +116,7 @@ def test_watch_estimates_each_manoeuvre_of_a_flight_being_written(tmp_path):
     made = rows[rows["method"] != "recursive"].copy()
     made["input"] = made["segment"].str.split("@").str[0]
     assert sorted(made["input"].unique()) == ["3211:theta1c", "3211:theta1s"]
-    # least squares as each window closed, both methods a second of record later
+    # least squares as each window closed, both methods 1.5 s of record later
     assert made.groupby(["segment", "method", "stage"]).size().eq(60).all()
     stages = made.groupby("method")["stage"].unique().map(list).to_dict()
     assert stages == {"ols": ["first", "final"], "rbfn": ["final"]}
@@ -260,7 +260,7 @@ def test_live_segments_are_the_offline_segments(watched_long_flight):
     timing = ["kind", "axis", "t_start", "t_end", "analysis_end"]
     pd.testing.assert_frame_equal(live[timing], offline[timing])
     # amplitude, pulse widths: measured from the trim line fitted over the record around it,
-    # which ended a second after the window when the manoeuvre was last segmented live
+    # which ended 1.5 s after the window when the manoeuvre was last segmented live
     measured = ["amplitude", "dt_unit", "f_min", "f_max", "confidence"]
     pd.testing.assert_frame_equal(live[measured], offline[measured],
                                   check_exact=False, rtol=2e-3)

@@ -59,7 +59,7 @@ def test_primary_derivatives_within_one_percent(bo105):
     assert list(derivatives.columns) == COLUMNS and set(derivatives["method"]) == {"oem"}
     assert len(derivatives) == 60
     error = errors(derivatives, truth)
-    # measured: median 0.059 %, 90th percentile 0.61 % (1.41 % and 24 % without the
+    # measured: median 0.037 %, 90th percentile 0.37 % (1.41 % and 24 % without the
     # rigid-body equations' nonlinear remainder as inputs)
     assert np.median(error) <= 0.01, np.median(error)
     assert np.median(error) <= 0.0018 and np.percentile(error, 90) <= 0.015, error
@@ -76,13 +76,10 @@ def test_intervals_hold_the_noise_on_the_controls(hands_off):
     assert coverage(*hands_off) >= 0.8, coverage(*hands_off)
 
 
-@pytest.mark.xfail(strict=True, reason="measured on this flight: the intervals hold 0.883 "
-                   "of the 60 truths (0.73 with the controls taken as exact). The simulator "
-                   "closes the pilot's loop within each 5 ms step, the model holds the "
-                   "recorded controls over it: a bias of about 0.05 % (median, noise free), "
-                   "as large as the noise's errors; with exact controls the piloted flights "
-                   "hold only 0.64 (seeds 400-403)")
 def test_corrected_intervals_cover_the_truth(bo105):
+    """With the holding pilot, who holds his command over each integration step as the
+    recording holds each control: measured, the intervals hold all 60 truths on this flight
+    (0.96 over 16 piloted flights in docs/experiments/maximum_likelihood.md)."""
     assert coverage(*bo105) >= 0.9, coverage(*bo105)
 
 

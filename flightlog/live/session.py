@@ -18,15 +18,15 @@ finished file sees. On a simulated flight (``tests/test_live.py``) the first lea
 is within half its standard deviation of the offline estimate, the final estimates within a
 tenth; a network fitted 0.1-0.2 s after the window was outside its interval for 12 of 132
 derivatives (8 standard deviations at most), which is why the first estimate is least
-squares. The network's agreement is not a matter of the margin alone: a slight change of the
-samples near the window's end (the low-pass's tail) can land its k-means centres in another
-local optimum than offline, and then it differs by more than its interval says (the
-bootstrap refits the output weights on fixed centres). On the 19 manoeuvres of
-``tools/bench/bench_live.py``'s 5-minute flight, least squares ``FINAL_MARGIN`` after the
-window was within 0.01 of its standard deviation of the offline estimate (0.13 at 0.5 s,
-0.12 at 0.3 s), and 16 of the 19 networks within 0.1; the other three had 5, 21 and 29
-identifiable derivatives further off, up to 0.5, 1.3 and 7.6 standard deviations (145
-derivatives off at 0.5 s, 313 at 0.3 s): a shorter final margin is no way to an earlier
+squares. The margin is 1.5 s, not 1 s: 1 s after the window the low-pass's tail still leaves
+the inputs 3.6e-4 (standardized) from the offline ones, enough to move one network's
+cross-validated ridge penalty a step of its grid (L_theta1s then 0.38 standard deviations
+from offline); at 1.5 s every network of that flight agrees within 0.001. The network can
+also differ where such a slight change lands its k-means centres in another local optimum
+than offline (the bootstrap refits the output weights on fixed centres, so its interval does
+not hold that spread): on ``tools/bench/bench_live.py``'s 5-minute flight with a 1 s margin,
+16 of 19 networks were within 0.1 standard deviations and three, whose centres had moved,
+had 5 to 29 derivatives further off (7.6 at most); a shorter margin is no way to an earlier
 network. The fits run in a worker thread, so that reading goes on while a network is fitted.
 Beside them a recursive estimate (:class:`estimator.recursive.RecursiveFourier`) takes in
 every new row and is solved every ``interval``. Events go to the sinks given
@@ -76,8 +76,9 @@ from flightlog.segmentation import Thresholds, segment
 #: The first estimate of a manoeuvre: once the record is this far past its analysis end. [s]
 FIRST_MARGIN = 0.1
 #: The final estimate: this far past it, the fit's low-pass (2 Hz, run forward and back) no
-#: longer sees the end of the record, and the estimate is that of the finished file. [s]
-FINAL_MARGIN = 1.0
+#: longer sees the end of the record, and the estimate is that of the finished file (the
+#: module docstring says why not 1 s). [s]
+FINAL_MARGIN = 1.5
 #: Record before each manoeuvre in its fit: the trim before it and the low-pass's settling. [s]
 LEAD = 5.0
 #: Record ahead of the earliest moment still open that the segmenter sees: its running

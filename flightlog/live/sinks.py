@@ -3,7 +3,7 @@
 The CSV (``--log-derivatives``) has the columns of ``flightlog estimate`` plus ``segment``
 (``KIND:AXIS@T_START``, or ``recursive``), ``analysis_end`` (record time, s), ``stage``
 (``first``: a manoeuvre's least-squares estimate as soon as its window closes; ``final``:
-its estimate by every method asked a second of record later, the offline estimate of the
+its estimate by every method asked 1.5 s of record later, the offline estimate of the
 finished file; ``running``: the recursive estimate), ``record_end`` (the record time the
 estimate was made at, s) and ``emitted_at`` (wall-clock UTC, ISO 8601); each estimate's rows
 are written and flushed at once. The Rerun

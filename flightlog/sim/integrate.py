@@ -1,7 +1,10 @@
 """Fixed-step fourth-order Runge-Kutta integration and the simulated flight table.
 
 Controls and turbulence are sampled on the integration grid and held over each step
-(a zero-order hold, as a digital flight-control computer would apply them).
+(a zero-order hold, as a digital flight-control computer would apply them). So is a loop
+closed on the states: its command is computed from the state at the step's start and held
+over the step, as a sampled controller does and as the recording holds one control value
+per sample.
 """
 
 from __future__ import annotations
@@ -22,14 +25,19 @@ OUTPUT_COLUMNS = (
 
 
 def rk4(
-    derivative: Callable[[np.ndarray, int], np.ndarray], x0: np.ndarray, steps: int, dt: float
+    derivative: Callable[[np.ndarray, int, np.ndarray], np.ndarray],
+    x0: np.ndarray,
+    steps: int,
+    dt: float,
 ) -> np.ndarray:
-    """Integrate x' = f(x, k) with the classical RK4 scheme.
+    """Integrate x' = f(x, k, x_k) with the classical RK4 scheme.
 
     Parameters
     ----------
     derivative : callable
-        ``derivative(x, k)`` for the state x during step k (inputs held over the step).
+        ``derivative(x, k, start)`` for the state x at a stage of step k, ``start`` the
+        state at the step's start: inputs, and a feedback command computed from ``start``,
+        are held over the step (the recorded control of sample k is the one applied).
     x0 : array (n,) or (batch, n)
         Initial state (a batch integrates together).
     steps : int
@@ -45,10 +53,10 @@ def rk4(
     states[0] = x0
     x = np.asarray(x0, dtype=float)
     for k in range(steps):
-        k1 = derivative(x, k)
-        k2 = derivative(x + 0.5 * dt * k1, k)
-        k3 = derivative(x + 0.5 * dt * k2, k)
-        k4 = derivative(x + dt * k3, k)
+        k1 = derivative(x, k, x)
+        k2 = derivative(x + 0.5 * dt * k1, k, x)
+        k3 = derivative(x + 0.5 * dt * k2, k, x)
+        k4 = derivative(x + dt * k3, k, x)
         x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         states[k + 1] = x
     return states

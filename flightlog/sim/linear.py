@@ -197,7 +197,9 @@ def simulate_linear(
         aerodynamic perturbation only.
     pilot : Pilot, optional
         A pilot holding attitude and heading (:mod:`flightlog.sim.pilot`); his control
-        activity is added to ``inputs`` and recorded with them.
+        activity is added to ``inputs`` and recorded with them. He acts on the state at
+        each step's start and holds that command over the step, so the control applied is
+        the recorded one.
     hands_off : callable, optional
         ``hands_off(t) -> (n, 4)`` bool: where the pilot leaves a control alone (while he
         flies an input on it).
@@ -220,8 +222,9 @@ def simulate_linear(
     def flown(x, k):
         return controls[k] + holding[k] * ((x - model.trim_state) @ feedback.T)
 
-    def derivative(x, k):
-        return model.state_derivative(x, flown(x, k), gusts[k])
+    def derivative(x, k, start):
+        # The pilot's command, from the step's start state, is held over the step.
+        return model.state_derivative(x, flown(start, k), gusts[k])
 
     states = rk4(derivative, model.trim_state, len(time) - 1, dt)
     controls = flown(states, np.arange(len(time)))

@@ -71,7 +71,8 @@ def simulate(
     pilot : Pilot, optional
         A pilot holding attitude and yaw rate (:mod:`flightlog.sim.pilot`), his gains set
         from the model's load Jacobian at the trim; his activity is part of the recorded
-        controls. None flies hands off.
+        controls. He acts on the state at each step's start and holds that command over the
+        step, so the control applied is the recorded one. None flies hands off.
     hands_off : callable, optional
         ``hands_off(t) -> (n, 4)`` bool: where the pilot leaves a control alone.
 
@@ -124,12 +125,13 @@ def simulate_batch(
     def flown(x, k):
         return controls[k] + holding[k] * ((x - point.state) @ feedback.T)
 
-    def derivative(x, k):
+    def derivative(x, k, start):
         if not np.isfinite(x).all() or np.abs(x[:, 6:8]).max() > _UPSET:
             raise SimulationError(f"the flight diverged at {time[k]:.2f} s (an attitude beyond "
                                   f"{np.rad2deg(_UPSET):.0f} deg): the inputs are too large "
                                   "for the aircraft at this speed")
-        loads = aero_loads(x, flown(x, k), config, rho, gusts[k])
+        # The pilot's command, from the step's start state, is held over the step.
+        loads = aero_loads(x, flown(start, k), config, rho, gusts[k])
         return rigid_body_derivative(x, loads.force, loads.moment, config)
 
     states = rk4(derivative, np.tile(point.state, (n, 1)), len(time) - 1, dt)

@@ -135,6 +135,17 @@ def main() -> None:
     print(f"wrote {args.docs / 'nonlinear.md'} in {time.perf_counter() - started:.0f} s")
 
 
+def _amplitudes_where(table: pd.DataFrame, chosen: pd.Series) -> str:
+    """``at every amplitude``, ``at no amplitude`` or ``at 1, 2 and 3 deg``."""
+    if chosen.all():
+        return "at every amplitude"
+    if not chosen.any():
+        return "at no amplitude"
+    named = [f"{a:g}" for a in table.loc[chosen, "amplitude_deg"]]
+    listed = named[0] if len(named) == 1 else ", ".join(named[:-1]) + " and " + named[-1]
+    return f"at {listed} deg"
+
+
 def write_page(path: Path, table, details, checks, seed: int) -> None:
     e = experiment
     largest = details[details["amplitude_deg"] == max(e.AMPLITUDES)]
@@ -178,11 +189,14 @@ def write_page(path: Path, table, details, checks, seed: int) -> None:
         "",
         "## Reading",
         "",
-        "- **At trim the network beats the average slope.** Least squares can only give the "
-        "slope averaged over the span; the network's central difference at the trim state "
-        "is nearer the derivative there at every amplitude (the ratio columns). Even at 1 "
-        "deg with 0.3 s pulses the model is not linear: a dozen primary derivatives move by "
-        "more than 20 % over the span, and least squares is already more than 2 % off.",
+        "- **At trim the network against the average slope.** Least squares can only give "
+        "the slope averaged over the span; the network's central difference at the trim "
+        "state is nearer the derivative there "
+        f"{_amplitudes_where(table, table['rbfn / ols, moving'] < 1)} over the moving "
+        f"derivatives and {_amplitudes_where(table, table['rbfn / ols, all 25'] < 1)} over "
+        "all 25 (the ratio columns). Even at 1 deg with 0.3 s pulses the model is not "
+        "linear: a dozen primary derivatives move by more than 20 % over the span, and "
+        "least squares is already more than 2 % off.",
         "- **The traces do not follow the local derivative** (median R^2 far below 0.8). "
         "In the plots the trace tracks the truth in places (X_q and M_u during the "
         "longitudinal 3211) and misses elsewhere: the local value of a derivative moves "
