@@ -31,6 +31,10 @@ BIN = Path(sys.executable).parent
 PRIMARY_CHECKED = ("X_u", "Z_w", "L_p", "M_q", "N_r", "M_theta1s", "L_theta1c", "Z_theta0")
 
 
+#: Recordings of the interrupted campaign.
+COPIES = 12
+
+
 def make_inputs(folder: Path, copies: int = 2) -> Path:
     """``copies`` recordings of the bundled flight (different files, same map beside them),
     a truncated copy, and a file that is not a recording."""
@@ -123,7 +127,10 @@ def test_rerun_skips_what_is_done_and_refuses_other_options(campaign, tmp_path):
 
 
 def test_interrupted_campaign_is_consistent_and_a_rerun_finishes_it(tmp_path):
-    inputs = make_inputs(tmp_path / "in", copies=5)
+    # enough recordings that work is left when the first manifest appears, also on a loaded
+    # machine where the client writes it slowly while the worker goes on (with 5, a run
+    # under load once exited 0, the interrupt too late)
+    inputs = make_inputs(tmp_path / "in", copies=COPIES)
     shutil.rmtree(inputs / "damaged")
     out = tmp_path / "out"
     command = [str(BIN / "flightlog"), "batch", str(inputs), "-o", str(out), "--aircraft",
@@ -136,7 +143,7 @@ def test_interrupted_campaign_is_consistent_and_a_rerun_finishes_it(tmp_path):
     _, err = process.communicate(timeout=120)
     assert process.returncode == 130, err.decode()
     manifest = pd.read_parquet(out / "manifest.parquet")
-    assert 1 <= len(manifest) < 5
+    assert 1 <= len(manifest) < COPIES
     partitions = {p.name.removeprefix("flight=") for p in (out / FLIGHTS).iterdir()}
     assert set(manifest["flight"]) <= partitions
     assert set(pd.read_parquet(out / "derivatives.parquet")["flight"]) == set(manifest["flight"])
@@ -144,8 +151,8 @@ def test_interrupted_campaign_is_consistent_and_a_rerun_finishes_it(tmp_path):
     assert finished.returncode == 0, finished.stderr
     assert f"({len(manifest)} done before, skipped)" in finished.stdout
     manifest = pd.read_parquet(out / "manifest.parquet")
-    assert sorted(Path(s).name for s in manifest["source"]) == \
-        [f"flight{i}.mcap" for i in range(5)]
+    assert sorted(Path(s).name for s in manifest["source"]) == sorted(
+        f"flight{i}.mcap" for i in range(COPIES))
     assert (manifest["status"] == "ok").all()
     assert {p.name.removeprefix("flight=") for p in (out / FLIGHTS).iterdir()} == \
         set(manifest["flight"])
