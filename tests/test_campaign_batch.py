@@ -31,10 +31,6 @@ BIN = Path(sys.executable).parent
 PRIMARY_CHECKED = ("X_u", "Z_w", "L_p", "M_q", "N_r", "M_theta1s", "L_theta1c", "Z_theta0")
 
 
-#: Recordings of the interrupted campaign.
-COPIES = 12
-
-
 def make_inputs(folder: Path, copies: int = 2) -> Path:
     """``copies`` recordings of the bundled flight (different files, same map beside them),
     a truncated copy, and a file that is not a recording."""
@@ -127,15 +123,18 @@ def test_rerun_skips_what_is_done_and_refuses_other_options(campaign, tmp_path):
 
 
 def test_interrupted_campaign_is_consistent_and_a_rerun_finishes_it(tmp_path):
-    # enough recordings that work is left when the first manifest appears, also on a loaded
-    # machine where the client writes it slowly while the worker goes on (with 5, a run
-    # under load once exited 0, the interrupt too late)
-    inputs = make_inputs(tmp_path / "in", copies=COPIES)
+    inputs = make_inputs(tmp_path / "in", copies=5)
     shutil.rmtree(inputs / "damaged")
     out = tmp_path / "out"
     command = [str(BIN / "flightlog"), "batch", str(inputs), "-o", str(out), "--aircraft",
                "bo105", "--method", "ols", "--pooled-only", "--workers", "1"]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # Ctrl-C as in a terminal: a job started in the background begins with SIGINT ignored,
+    # and the batch would inherit that (it then ran to its end and exited 0)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     deadline = time.monotonic() + 120
     while not (out / "manifest.parquet").exists() and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -143,7 +142,7 @@ def test_interrupted_campaign_is_consistent_and_a_rerun_finishes_it(tmp_path):
     _, err = process.communicate(timeout=120)
     assert process.returncode == 130, err.decode()
     manifest = pd.read_parquet(out / "manifest.parquet")
-    assert 1 <= len(manifest) < COPIES
+    assert 1 <= len(manifest) < 5
     partitions = {p.name.removeprefix("flight=") for p in (out / FLIGHTS).iterdir()}
     assert set(manifest["flight"]) <= partitions
     assert set(pd.read_parquet(out / "derivatives.parquet")["flight"]) == set(manifest["flight"])
@@ -151,8 +150,8 @@ def test_interrupted_campaign_is_consistent_and_a_rerun_finishes_it(tmp_path):
     assert finished.returncode == 0, finished.stderr
     assert f"({len(manifest)} done before, skipped)" in finished.stdout
     manifest = pd.read_parquet(out / "manifest.parquet")
-    assert sorted(Path(s).name for s in manifest["source"]) == sorted(
-        f"flight{i}.mcap" for i in range(COPIES))
+    assert sorted(Path(s).name for s in manifest["source"]) == \
+        [f"flight{i}.mcap" for i in range(5)]
     assert (manifest["status"] == "ok").all()
     assert {p.name.removeprefix("flight=") for p in (out / FLIGHTS).iterdir()} == \
         set(manifest["flight"])
