@@ -70,8 +70,9 @@ from flightlog.readers.mcap_reader import (
     message_time_ns,
 )
 from flightlog.readers.payload_columns import NotFast, PayloadColumns
+from flightlog.segment_thresholds import Thresholds
 from flightlog.segmentation import COLUMNS as SEGMENT_COLUMNS
-from flightlog.segmentation import Thresholds, segment
+from flightlog.segmentation import segment
 
 #: The first estimate of a manoeuvre: once the record is this far past its analysis end. [s]
 FIRST_MARGIN = 0.1
