@@ -21,6 +21,7 @@ import pandas as pd
 import pyarrow as pa
 
 import estimator
+from estimator.prefilter import finite_runs
 from flightlog.aircraft import aircraft_from_dict, controls_of
 from flightlog.errors import EstimationError, SignalNotFoundError
 from flightlog.schema import (
@@ -66,6 +67,13 @@ TRIM_WINDOW = 1.0
 #: mean's own standard deviation (network noise alone does not move it that far). [-]
 NONLINEAR_SPREAD = 0.1
 NONLINEAR_STD = 3.0
+#: A segmented fit low-passes each segment's record on its own, from ``SPAN_LEAD`` before its
+#: ``t_start`` (its trim and the filter's settling) to ``SPAN_PAD`` after its
+#: ``analysis_end``: its estimate depends on nothing flown later, and a live session has the
+#: finished file's estimate once the record is ``SPAN_PAD`` past the window. The pad keeps
+#: the window's last samples off the end reflection, where the filter passes the noise. [s]
+SPAN_LEAD = 5.0
+SPAN_PAD = 0.2
 
 
 @dataclass
@@ -178,9 +186,10 @@ def estimate_flight(
     n_resamples : int
         Bootstrap replicates of the uncertainty.
     lowpass : float or None
-        Cutoff of the zero-phase low-pass applied to inputs and outputs alike over the whole
-        record before the samples are chosen (:func:`estimator.prefilter.lowpass`); it
-        removes the sensor noise in the inputs that would bias every estimate. None fits
+        Cutoff of the zero-phase low-pass applied to inputs and outputs alike before the
+        samples are chosen (:func:`estimator.prefilter.lowpass`), over the whole record or,
+        with ``segments``, over each segment's ``SPAN_LEAD`` before to ``SPAN_PAD`` after;
+        it removes the sensor noise in the inputs that would bias every estimate. None fits
         the data as recorded. [Hz]
     with_fits : bool
         Also predict each output from each method's model (for the review).
@@ -214,7 +223,7 @@ def estimate_flight(
             f"(it has: {', '.join(frame.columns)})")
     time = frame["time"].to_numpy(dtype=float)
     raw = frame[inputs + outputs].to_numpy(dtype=float)
-    data = raw if lowpass is None else _lowpass(time, raw, lowpass)
+    data = raw if lowpass is None else _lowpass(time, raw, lowpass, segments)
     mask = sample_mask(time, window, segments) & np.isfinite(data).all(axis=1)
     if mask.sum() < 5 * (len(inputs) + 1):
         raise EstimationError(
@@ -468,8 +477,18 @@ def _mark_nonlinear(rows: pd.DataFrame) -> None:
             rows.loc[other, "note"] = "; ".join(filter(None, [rows.loc[other, "note"], slope]))
 
 
-def _lowpass(time: np.ndarray, data: np.ndarray, cutoff: float) -> np.ndarray:
-    """``estimator.prefilter.lowpass`` of the columns, between gaps in the time stamps."""
+def filtered_span(segment) -> tuple[float, float]:
+    """The record a segment's fit low-passes: ``SPAN_LEAD`` before its ``t_start`` to
+    ``SPAN_PAD`` after its ``analysis_end``. [s]"""
+    return segment.t_start - SPAN_LEAD, segment.analysis_end + SPAN_PAD
+
+
+def _lowpass(time: np.ndarray, data: np.ndarray, cutoff: float,
+             segments: pd.DataFrame | None = None) -> np.ndarray:
+    """``estimator.prefilter.lowpass`` of the columns, between gaps in the time stamps; with
+    ``segments``, over each one's :func:`filtered_span` (overlapping spans as one), NaN
+    elsewhere. Each stretch is filtered at the rate of its own time stamps, so that a span
+    gives the same numbers in any table that holds it (a live session's rows, the file's)."""
     if time.size < 2:
         return data
     steps = np.diff(time)
@@ -485,10 +504,19 @@ def _lowpass(time: np.ndarray, data: np.ndarray, cutoff: float) -> np.ndarray:
             f"flight table is not uniformly sampled ({int((uneven & ~gaps).sum())} time steps "
             f"differ from {step:g} s by more than 1 %), which the low-pass needs; "
             "align it with flightlog ingest or estimate without the low-pass")
-    filtered = np.empty_like(data)
-    for start, stop in zip(np.r_[0, np.flatnonzero(gaps) + 1],
-                           np.r_[np.flatnonzero(gaps) + 1, time.size], strict=True):
-        filtered[start:stop] = estimator.lowpass(data[start:stop], rate, cutoff)
+    inside = np.ones(time.size, dtype=bool)
+    if segments is not None:
+        inside[:] = False
+        for row in segments.itertuples():
+            start, stop = filtered_span(row)
+            inside |= (time >= start) & (time <= stop)
+    filtered = np.full_like(data, np.nan)
+    for first, last in finite_runs(inside):
+        cuts = first + 1 + np.flatnonzero(gaps[first:last - 1])
+        for start, stop in zip(np.r_[first, cuts], np.r_[cuts, last], strict=True):
+            own = 1.0 / float(np.median(np.diff(time[start:stop]))) if stop - start > 1 \
+                else rate
+            filtered[start:stop] = estimator.lowpass(data[start:stop], own, cutoff)
     return filtered
 
 

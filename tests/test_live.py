@@ -1,9 +1,9 @@
 """Live: an MCAP followed while it is written (chunked, unchunked, cut mid-record);
-`flightlog watch` on a flight being written: each manoeuvre by least squares as its window
-closes and by both methods 1.5 s later, as the offline estimate of the finished file, the
-CSV log and the Rerun recording written; a session stepped through a longer flight: its table
-ingest's, its segments the offline ones, its estimates the offline ones within their
-intervals; the segmenter's running median equal to scipy's on short records."""
+`flightlog watch` on a flight being written: each manoeuvre by both methods as its fit's
+span closes, the offline estimate of the finished file, the CSV log and the Rerun recording
+written; a session stepped through a longer flight: its table ingest's, its segments the
+offline ones, its estimates the offline ones; the segmenter's running median equal to
+scipy's on short records."""
 
 from __future__ import annotations
 
@@ -27,10 +27,10 @@ from scipy.ndimage import median_filter
 from flightlog import read_flight
 from flightlog.aircraft import load_aircraft
 from flightlog.channel_map import load_channel_map
-from flightlog.estimation import estimate_per_segment
+from flightlog.estimation import SPAN_PAD, estimate_per_segment
 from flightlog.live import session as live_session
 from flightlog.live.follow import McapFollower
-from flightlog.live.session import FINAL_MARGIN, FIRST_MARGIN, SEGMENT_EVERY, LiveSession
+from flightlog.live.session import SEGMENT_EVERY, LiveSession
 from flightlog.mcap_writer import write_mcap
 from flightlog.segmentation import running_median, segment
 from flightlog.sim.flights import AMPLITUDE, fly
@@ -116,11 +116,9 @@ def test_watch_estimates_each_manoeuvre_of_a_flight_being_written(tmp_path):
     made = rows[rows["method"] != "recursive"].copy()
     made["input"] = made["segment"].str.split("@").str[0]
     assert sorted(made["input"].unique()) == ["3211:theta1c", "3211:theta1s"]
-    # least squares as each window closed, both methods 1.5 s of record later
-    assert made.groupby(["segment", "method", "stage"]).size().eq(60).all()
-    stages = made.groupby("method")["stage"].unique().map(list).to_dict()
-    assert stages == {"ols": ["first", "final"], "rbfn": ["final"]}
-    per_manoeuvre = made[made["stage"] == "final"]
+    # both methods once, SPAN_PAD of record after each window
+    assert (made["stage"] == "final").all()
+    per_manoeuvre = made
     assert per_manoeuvre.groupby(["segment", "method"]).size().tolist() == [60] * 4
     # as the offline estimate of the finished file, each segment alone
     table = read_flight(path, tmp_path / "offline.map.toml")
@@ -130,7 +128,9 @@ def test_watch_estimates_each_manoeuvre_of_a_flight_being_written(tmp_path):
     both = per_manoeuvre.merge(offline, on=["input", "derivative", "method"],
                                suffixes=("_live", ""))
     assert len(both) == 240
-    inside = (both["value_live"] - both["value"]).abs() <= 2 * both["std"]
+    # to rounding (measured 6e-9 standard deviations at most)
+    off = ((both["value_live"] - both["value"]).abs() / both["std"])[both["identifiable"]]
+    inside = off <= 1e-6
     assert inside.all(), both.loc[~inside, ["segment", "derivative", "method"]]
     assert "3211:theta1c" not in made["input"].iloc[:120].tolist()  # theta1s first
     assert rrd.exists() and not rrd.with_name(".live.rrd.part").exists()
@@ -260,20 +260,20 @@ def test_live_segments_are_the_offline_segments(watched_long_flight):
     timing = ["kind", "axis", "t_start", "t_end", "analysis_end"]
     pd.testing.assert_frame_equal(live[timing], offline[timing])
     # amplitude, pulse widths: measured from the trim line fitted over the record around it,
-    # which ended 1.5 s after the window when the manoeuvre was last segmented live
+    # which ended SPAN_PAD after the window when the manoeuvre was last segmented live
     measured = ["amplitude", "dt_unit", "f_min", "f_max", "confidence"]
     pd.testing.assert_frame_equal(live[measured], offline[measured],
                                   check_exact=False, rtol=2e-3)
     # the segmenter saw a trailing window, not the whole record, once the record was long
     assert session._settled > 60.0
     # of the columns it reads; every SEGMENT_EVERY of record, and as each of the five
-    # windows closed (first and final estimates) and at the end
+    # windows closed and at the end
     assert {tuple(w.column_names) for w in windows} == {
         ("time", "p", "q", "r", "theta0", "theta1s", "theta1c", "theta0tr")}
     assert len(windows) <= table.num_rows / session.live.rate / SEGMENT_EVERY + 2 * 5 + 1
 
 
-def test_live_estimates_equal_offline_within_their_intervals(watched_long_flight):
+def test_live_estimates_are_the_offline_estimates(watched_long_flight):
     _, session, made, table, _ = watched_long_flight
     offline = segment(table)
     offline = offline[offline["kind"] == "3211"]
@@ -281,22 +281,18 @@ def test_live_estimates_equal_offline_within_their_intervals(watched_long_flight
     expected["label"] = [f"{k}:{a}@{t:.2f}" for k, a, t in
                          zip(expected["kind"], expected["axis"], expected["t_start"],
                              strict=True)]
-    by_stage = {}
-    for estimate in made:
-        if estimate.segment != "recursive":
-            by_stage.setdefault(estimate.stage, []).append(
-                estimate.derivatives.assign(label=estimate.segment))
-    assert {stage: len(found) for stage, found in by_stage.items()} == {"first": 5,
-                                                                        "final": 5}
-    # each on the record up to its window's margin, however far the last read went
-    for stage, margin in (("first", FIRST_MARGIN), ("final", FINAL_MARGIN)):
-        late = [e.record_end - e.analysis_end - margin for e in made if e.stage == stage]
-        np.testing.assert_allclose(late, 0.0, atol=1e-9, err_msg=stage)
-    # measured: least squares first within 0.36 std of offline, the final within 0.03
-    for stage, methods, tolerance in (("first", 1, 0.5), ("final", 2, 0.1)):
-        live = pd.concat(by_stage[stage]).merge(
-            expected, on=["label", "derivative", "method"], suffixes=("_live", ""))
-        assert len(live) == 5 * 60 * methods
-        off = ((live["value_live"] - live["value"]).abs() / live["std"])[live["identifiable"]]
-        assert off.max() <= tolerance, (stage, live.loc[off.idxmax(), [
+    made = [e for e in made if e.segment != "recursive"]
+    assert [e.stage for e in made] == ["final"] * 5
+    # each on the record up to its fit's span, however far the last read went
+    late = [e.record_end - e.analysis_end - SPAN_PAD for e in made]
+    np.testing.assert_allclose(late, 0.0, atol=1e-9)
+    # the offline fit to rounding: the same rows, each segment low-passed over its span
+    live = pd.concat([e.derivatives.assign(label=e.segment) for e in made]).merge(
+        expected, on=["label", "derivative", "method"], suffixes=("_live", ""))
+    assert len(live) == 5 * 60 * 2
+    # (BLAS threads sum in another order): measured 2.3e-8 standard deviations at most
+    identifiable = live[live["identifiable"]]
+    for column in ("value", "std", "at_trim", "trace_std"):
+        off = (identifiable[f"{column}_live"] - identifiable[column]).abs() / identifiable["std"]
+        assert off.max() <= 1e-6, (column, identifiable.loc[off.idxmax(), [
             "label", "derivative", "method"]].tolist(), off.max())

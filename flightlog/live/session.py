@@ -9,28 +9,18 @@ that may still belong to a manoeuvre not yet estimated: every ``SEGMENT_EVERY`` 
 record (at most every ``interval`` of wall time), and at once when the record reaches the
 moment a known manoeuvre's analysis window closes. Its cost is that of the window, not of
 the record. A manoeuvre is estimated
-(:func:`flightlog.estimation.estimate_flight` on its rows and ``LEAD`` before them) twice: a
-**first** estimate by least squares (with ``method="both"``; else by the method asked) once
-the record is ``FIRST_MARGIN`` past its ``analysis_end``, and the **final** one, by the
-method asked (RBFN delta method and least squares), at ``FINAL_MARGIN`` past it, when the
-fit's zero-phase low-pass sees the samples after the window that the offline estimate of the
-finished file sees. On a simulated flight (``tests/test_live.py``) the first least squares
-is within half its standard deviation of the offline estimate, the final estimates within a
-tenth; a network fitted 0.1-0.2 s after the window was outside its interval for 12 of 132
-derivatives (8 standard deviations at most), which is why the first estimate is least
-squares. The margin is 1.5 s, not 1 s: 1 s after the window the low-pass's tail still leaves
-the inputs 3.6e-4 (standardized) from the offline ones, enough to move one network's
-cross-validated ridge penalty a step of its grid (L_theta1s then 0.38 standard deviations
-from offline); at 1.5 s every network of that flight agrees within 0.001. The network can
-also differ where such a slight change lands its k-means centres in another local optimum
-than offline (the bootstrap refits the output weights on fixed centres, so its interval does
-not hold that spread): on ``tools/bench/bench_live.py``'s 5-minute flight with a 1 s margin,
-16 of 19 networks were within 0.1 standard deviations and three, whose centres had moved,
-had 5 to 29 derivatives further off (7.6 at most); a shorter margin is no way to an earlier
-network. The fits run in a worker thread, so that reading goes on while a network is fitted.
-Beside them a recursive estimate (:class:`estimator.recursive.RecursiveFourier`) takes in
-every new row and is solved every ``interval``. Events go to the sinks given
-(:mod:`flightlog.live.sinks`).
+(:func:`flightlog.estimation.estimate_flight` on its rows), by the method asked (RBFN delta
+method and least squares), once the record is ``SPAN_PAD`` past its ``analysis_end``: the
+fit low-passes each segment over its own span, ``SPAN_LEAD`` before it to ``SPAN_PAD`` after
+(:func:`flightlog.estimation.filtered_span`), so that the estimate is then, to rounding, the
+offline estimate of that manoeuvre in the finished file. (Filtered over the whole record
+instead, the offline fit sees the record after the window through the low-pass's tail: a
+network fitted 1 s after the window had its cross-validated ridge penalty a grid step off,
+or its k-means centres in another local optimum, 7.6 standard deviations off at worst,
+which the bootstrap on fixed centres does not hold.) The fits run in a worker thread, so
+that reading goes on while a network is fitted. Beside them a recursive estimate
+(:class:`estimator.recursive.RecursiveFourier`) takes in every new row and is solved every
+``interval``. Events go to the sinks given (:mod:`flightlog.live.sinks`).
 """
 
 from __future__ import annotations
@@ -54,10 +44,11 @@ from flightlog.errors import ChannelMapError, FlightLogError
 from flightlog.estimation import (
     DEFAULT_OUTPUTS,
     LOWPASS,
-    TRIM_WINDOW,
+    SPAN_PAD,
     default_inputs,
     derivative_rows,
     estimate_flight,
+    filtered_span,
 )
 from flightlog.live.follow import McapFollower
 from flightlog.live.table import LiveTable, TopicBlocks
@@ -74,14 +65,6 @@ from flightlog.segment_thresholds import Thresholds
 from flightlog.segmentation import COLUMNS as SEGMENT_COLUMNS
 from flightlog.segmentation import segment
 
-#: The first estimate of a manoeuvre: once the record is this far past its analysis end. [s]
-FIRST_MARGIN = 0.1
-#: The final estimate: this far past it, the fit's low-pass (2 Hz, run forward and back) no
-#: longer sees the end of the record, and the estimate is that of the finished file (the
-#: module docstring says why not 1 s). [s]
-FINAL_MARGIN = 1.5
-#: Record before each manoeuvre in its fit: the trim before it and the low-pass's settling. [s]
-LEAD = 5.0
 #: Record ahead of the earliest moment still open that the segmenter sees: its running
 #: median reference (``Thresholds.reference_window``) is then what it is on the whole record.
 LOOKBACK = Thresholds().reference_window
@@ -108,25 +91,26 @@ class Estimated:
     segment: str
     analysis_end: float  # [s] of record time
     derivatives: pd.DataFrame
-    stage: str = "final"  # "first", "final" or "running" (the recursive estimate)
+    stage: str = "final"  # "final", or "running" (the recursive estimate)
     record_end: float = float("nan")  # [s] of record time the estimate was made with
     emitted_at: datetime = field(default_factory=lambda: datetime.now(UTC))
 
 
 @dataclass
 class Manoeuvre:
-    """A manoeuvre the segmenter found: its latest row, and where its estimates stand."""
+    """A manoeuvre the segmenter found: its latest row, and where its estimate stands (None
+    before its fit starts, False where it failed)."""
 
     label: str
     row: dict
-    first: Future | Estimated | None = None
-    final: Future | Estimated | None = None
+    final: Future | Estimated | bool | None = None
 
-    def closes(self, margin: float, settle_time: float) -> float:
-        """Record time at which the analysis window is ``margin`` behind the record. [s]"""
+    def closes(self, settle_time: float) -> float:
+        """Record time at which its fit's span (``SPAN_PAD`` past the analysis window) is
+        complete. [s]"""
         limited = self.row["analysis_end"] >= self.row["record_end"]  # cut by the record
         end = self.row["t_end"] + settle_time if limited else self.row["analysis_end"]
-        return end + margin
+        return end + SPAN_PAD
 
 
 class LiveSession:
@@ -198,14 +182,8 @@ class LiveSession:
 
     @property
     def reported(self) -> dict[str, Estimated]:
-        """The latest estimate of each manoeuvre estimated so far, by label."""
-        latest = {}
-        for manoeuvre in self.manoeuvres:
-            for made in (manoeuvre.final, manoeuvre.first):
-                if isinstance(made, Estimated):
-                    latest[manoeuvre.label] = made
-                    break
-        return latest
+        """The estimate of each manoeuvre estimated so far, by label."""
+        return {m.label: m.final for m in self.manoeuvres if isinstance(m.final, Estimated)}
 
     @property
     def segments(self) -> pd.DataFrame:
@@ -214,7 +192,7 @@ class LiveSession:
 
     @property
     def closed(self) -> pd.DataFrame:
-        """The manoeuvres whose window has closed for good (their final estimate made or under
+        """The manoeuvres whose window has closed for good (their estimate made or under
         way), as segmented then: their rows no longer change."""
         return pd.DataFrame([m.row for m in self.manoeuvres
                              if m.final is not None and m.final is not False],
@@ -335,27 +313,17 @@ class LiveSession:
             seen.append(manoeuvre)
             if manoeuvre.final is not None:
                 continue  # estimated for good (or its fit failed)
-            blocked = any(row["t_end"] < t < row["analysis_end"] + FINAL_MARGIN
+            blocked = any(row["t_end"] < t < row["analysis_end"] + SPAN_PAD
                           for t in open_from)
-            settle = self.thresholds.settle_time
-            if manoeuvre.first is None and not blocked and end >= manoeuvre.closes(
-                    FIRST_MARGIN, settle):
-                manoeuvre.first = self._fit(manoeuvre, "first")
-            if last or (not blocked and end >= manoeuvre.closes(FINAL_MARGIN, settle)):
-                manoeuvre.final = self._fit(manoeuvre, "final")
+            if last or (not blocked and end >= manoeuvre.closes(self.thresholds.settle_time)):
+                manoeuvre.final = self._fit(manoeuvre)
         for manoeuvre in list(self.manoeuvres):
             if manoeuvre.final is None and manoeuvre not in seen and \
                     manoeuvre.row["t_start"] >= reliable:
                 # more of the record made it another input (a step became a 3211) or none
-                if manoeuvre.first is None:
-                    self.manoeuvres.remove(manoeuvre)
-                else:
-                    manoeuvre.final = False
-                    self.failed[manoeuvre.label] = "no longer found by the segmenter"
+                self.manoeuvres.remove(manoeuvre)
         pending = [m for m in self.manoeuvres if m.final is None]
-        settle = self.thresholds.settle_time
-        closing = [m.closes(FIRST_MARGIN if m.first is None else FINAL_MARGIN, settle)
-                   for m in pending]
+        closing = [m.closes(self.thresholds.settle_time) for m in pending]
         # a window held open by an input under way is looked at again at the next interval
         self._due = min([t for t in closing if t > end], default=float("inf"))
         still_open = [m.row["t_start"] for m in pending] + open_from + [end - OPEN_SPAN]
@@ -377,49 +345,42 @@ class LiveSession:
         self.manoeuvres.append(manoeuvre)
         return manoeuvre
 
-    def _fit(self, manoeuvre: Manoeuvre, stage: str) -> Future:
+    def _fit(self, manoeuvre: Manoeuvre) -> Future:
         """Start the estimate of ``manoeuvre`` on the rows so far (in the worker thread)."""
         row = {k: v for k, v in manoeuvre.row.items() if k in SEGMENT_COLUMNS}
-        # up to the margin, not to whatever the last read brought: the same estimate
-        # however the file was read (all of it at the end of the record)
-        margin = FIRST_MARGIN if stage == "first" else FINAL_MARGIN
-        stop = None if self.finished else self.live.row_at(row["analysis_end"] + margin) + 1
-        rows = self.live.rows(self.live.row_at(row["t_start"] - max(LEAD, TRIM_WINDOW)), stop)
         one = pd.DataFrame([row], columns=SEGMENT_COLUMNS)
-        end = float(rows.column("time")[-1].as_py())
-
-        # least squares first: a fit in 0.1 s that is the offline one within its interval
-        # while the record ends just past the window; the network's fit takes about a
-        # second and moves with the end of the record (module docstring)
-        method = "ols" if stage == "first" and self.method == "both" else self.method
+        # its filtered span, a row more on each side (the fit takes the span from them)
+        start, stop = filtered_span(one.iloc[0])
+        rows = self.live.rows(max(self.live.row_at(start) - 1, 0),
+                              None if self.finished else self.live.row_at(stop) + 1)
+        end = min(stop, float(rows.column("time")[-1].as_py()))
 
         def estimate() -> Estimated:
             # one BLAS and OpenMP thread: k-means on a few thousand samples gains nothing
             # from a second, which the reading needs
             with threadpool_limits(1):
-                derivatives = estimate_flight(rows, segments=one, method=method,
+                derivatives = estimate_flight(rows, segments=one, method=self.method,
                                               **self.options).derivatives
             return Estimated(manoeuvre.label, float(row["analysis_end"]), derivatives,
-                             stage, end)
+                             "final", end)
 
         return self._fits.submit(estimate)
 
     def _emit_done(self, wait: bool = False) -> None:
         """Emit the estimates whose fits have finished (all of them, with ``wait``)."""
         for manoeuvre in self.manoeuvres:
-            for stage in ("first", "final"):
-                job = getattr(manoeuvre, stage)
-                if not isinstance(job, Future) or not (wait or job.done()):
-                    continue
-                try:
-                    made = job.result()
-                except FlightLogError as exc:
-                    self.failed[manoeuvre.label] = str(exc)
-                    setattr(manoeuvre, stage, False)
-                    continue
-                made.emitted_at = datetime.now(UTC)
-                setattr(manoeuvre, stage, made)
-                self._emit(made)
+            job = manoeuvre.final
+            if not isinstance(job, Future) or not (wait or job.done()):
+                continue
+            try:
+                made = job.result()
+            except FlightLogError as exc:
+                self.failed[manoeuvre.label] = str(exc)
+                manoeuvre.final = False
+                continue
+            made.emitted_at = datetime.now(UTC)
+            manoeuvre.final = made
+            self._emit(made)
 
     def _close(self) -> None:
         """The end: the last fits awaited and emitted, the table of the whole record built."""

@@ -2,17 +2,16 @@
 
 The CSV (``--log-derivatives``) has the columns of ``flightlog estimate`` plus ``segment``
 (``KIND:AXIS@T_START``, or ``recursive``), ``analysis_end`` (record time, s), ``stage``
-(``first``: a manoeuvre's least-squares estimate as soon as its window closes; ``final``:
-its estimate by every method asked 1.5 s of record later, the offline estimate of the
-finished file; ``running``: the recursive estimate), ``record_end`` (the record time the
-estimate was made at, s) and ``emitted_at`` (wall-clock UTC, ISO 8601); each estimate's rows
-are written and flushed at once. The Rerun
-stream uses the entity paths and the layout of ``flightlog review``
-(:mod:`flightlog.review.paths`, :func:`flightlog.review.layout.blueprint`), so that a live
-session and an offline review look alike: the signals as they arrive, the segment log and the
-manoeuvre strip of each manoeuvre whose window has closed, and each
-derivative's estimates (``/derivatives/<output>/<name>/<method>``) at the record time they were
-made, with their interval.
+(``final``: a manoeuvre's estimate by every method asked, ``SPAN_PAD`` of record after its
+window, the offline estimate of the finished file; ``running``: the recursive estimate),
+``record_end`` (the record time the estimate was made at, s) and ``emitted_at`` (wall-clock
+UTC, ISO 8601); each estimate's rows are written and flushed at once. The Rerun stream uses
+the entity paths and the layout of ``flightlog review`` (:mod:`flightlog.review.paths`,
+:func:`flightlog.review.layout.blueprint`), so that a live session and an offline review look
+alike: the signals as they arrive, the segment log and the manoeuvre strip of each manoeuvre
+whose window has closed, and each derivative's estimates
+(``/derivatives/<output>/<name>/<method>``) at the record time they were made, with their
+interval.
 """
 
 from __future__ import annotations

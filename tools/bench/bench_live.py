@@ -3,12 +3,11 @@
 A BO 105 flight with a 3211 on each of two controls is written as a logger writes it
 (``flightlog.mcap_writer.write_mcap(..., pace=N)``: time 0 is the wall clock when writing
 begins, so record time ``t`` is written at ``start + t / N``) while ``flightlog watch`` follows
-it in its own process. Latency: ``emitted_at`` of a manoeuvre's rows in ``LIVE.csv`` less the
-moment the last sample of its analysis window was written; at 1x and ``--speedup`` real time;
-of its first rows (least squares, as the window closes) and of its RBFN rows (the final
-estimate, a second of record after the window). They count from when the sample was due
-(``start + t / N``): a writer that falls behind its pace (on a loaded machine; by
-``writer_behind_s`` at the end) adds its delay to them.
+it in its own process. Latency: ``emitted_at`` of a manoeuvre's rows in ``LIVE.csv`` (RBFN and
+least squares, made ``SPAN_PAD`` of record after the window) less the moment the last sample of
+its analysis window was written; at 1x and ``--speedup`` real time. It counts from when the
+sample was due (``start + t / N``): a writer that falls behind its pace (on a loaded machine;
+by ``writer_behind_s`` at the end) adds its delay to it.
 Throughput: the logger layout (700 messages/s) at the pace that makes ``--rate`` messages/s,
 over ``--minutes`` of flight; the watcher's CPU time while it follows the file (from the
 first write to its exit: its start-up, the imports, is ``startup_cpu_s`` beside) over that
@@ -71,19 +70,14 @@ def watched(frame: pd.DataFrame, folder: Path, pace: float) -> dict:
     finished = time.time()
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     rows = pd.read_csv(log)
-    made = rows[rows["method"] != "recursive"]
-
-    def latency(chosen: pd.DataFrame) -> pd.Series:
-        first = chosen.groupby("segment").first()
-        emitted = first["emitted_at"].map(lambda s: datetime.fromisoformat(s).timestamp())
-        return emitted - (started + first["analysis_end"] / pace)
-
-    first, rbfn = latency(made), latency(made[made["method"] == "rbfn"])
+    made = rows[rows["method"] != "recursive"].groupby("segment").first()
+    emitted = made["emitted_at"].map(lambda s: datetime.fromisoformat(s).timestamp())
+    latencies = emitted - (started + made["analysis_end"] / pace)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime) - startup
     return {"pace": pace, "messages_per_s": sum(t.rate_hz for t in LOGGER_TOPICS) * pace,
-            "flight_s": float(frame["time"].iloc[-1]), "manoeuvres": len(first),
-            "first_median_s": float(first.median()), "first_max_s": float(first.max()),
-            "rbfn_median_s": float(rbfn.median()), "rbfn_max_s": float(rbfn.max()),
+            "flight_s": float(frame["time"].iloc[-1]), "manoeuvres": len(latencies),
+            "latency_median_s": float(latencies.median()),
+            "latency_max_s": float(latencies.max()),
             "startup_cpu_s": startup, "cpu_cores": cpu / (finished - started),
             "after_last_write_s": finished - written,
             "writer_behind_s": written - started - float(frame["time"].iloc[-1]) / pace,
