@@ -138,11 +138,17 @@ def sample_mask(time: np.ndarray, window: tuple[float, float] | None = None,
     if window is not None:
         mask &= (time >= window[0]) & (time <= window[1])
     if segments is not None:
-        inside = np.zeros(time.size, dtype=bool)
-        for row in segments.itertuples():
-            inside |= (time >= row.t_start) & (time <= row.analysis_end)
-        mask &= inside
+        mask &= _in_spans(time, [(row.t_start, row.analysis_end)
+                                 for row in segments.itertuples()])
     return mask
+
+
+def _in_spans(time: np.ndarray, spans) -> np.ndarray:
+    """Samples inside any of the ``(start, stop)`` spans, ends included. [s]"""
+    inside = np.zeros(time.size, dtype=bool)
+    for start, stop in spans:
+        inside |= (time >= start) & (time <= stop)
+    return inside
 
 
 def estimate_flight(
@@ -504,12 +510,8 @@ def _lowpass(time: np.ndarray, data: np.ndarray, cutoff: float,
             f"flight table is not uniformly sampled ({int((uneven & ~gaps).sum())} time steps "
             f"differ from {step:g} s by more than 1 %), which the low-pass needs; "
             "align it with flightlog ingest or estimate without the low-pass")
-    inside = np.ones(time.size, dtype=bool)
-    if segments is not None:
-        inside[:] = False
-        for row in segments.itertuples():
-            start, stop = filtered_span(row)
-            inside |= (time >= start) & (time <= stop)
+    inside = np.ones(time.size, dtype=bool) if segments is None else _in_spans(
+        time, [filtered_span(row) for row in segments.itertuples()])
     filtered = np.full_like(data, np.nan)
     for first, last in finite_runs(inside):
         cuts = first + 1 + np.flatnonzero(gaps[first:last - 1])

@@ -103,7 +103,7 @@ class Manoeuvre:
 
     label: str
     row: dict
-    final: Future | Estimated | bool | None = None
+    result: Future | Estimated | bool | None = None
 
     def closes(self, settle_time: float) -> float:
         """Record time at which its fit's span (``SPAN_PAD`` past the analysis window) is
@@ -183,7 +183,7 @@ class LiveSession:
     @property
     def reported(self) -> dict[str, Estimated]:
         """The estimate of each manoeuvre estimated so far, by label."""
-        return {m.label: m.final for m in self.manoeuvres if isinstance(m.final, Estimated)}
+        return {m.label: m.result for m in self.manoeuvres if isinstance(m.result, Estimated)}
 
     @property
     def segments(self) -> pd.DataFrame:
@@ -195,7 +195,7 @@ class LiveSession:
         """The manoeuvres whose window has closed for good (their estimate made or under
         way), as segmented then: their rows no longer change."""
         return pd.DataFrame([m.row for m in self.manoeuvres
-                             if m.final is not None and m.final is not False],
+                             if m.result is not None and m.result is not False],
                             columns=SEGMENT_COLUMNS)
 
     @property
@@ -311,18 +311,18 @@ class LiveSession:
                 continue  # too near the window's start to be as on the whole record
             manoeuvre = self._manoeuvre(row | {"record_end": end})
             seen.append(manoeuvre)
-            if manoeuvre.final is not None:
+            if manoeuvre.result is not None:
                 continue  # estimated for good (or its fit failed)
             blocked = any(row["t_end"] < t < row["analysis_end"] + SPAN_PAD
                           for t in open_from)
             if last or (not blocked and end >= manoeuvre.closes(self.thresholds.settle_time)):
-                manoeuvre.final = self._fit(manoeuvre)
+                manoeuvre.result = self._fit(manoeuvre)
         for manoeuvre in list(self.manoeuvres):
-            if manoeuvre.final is None and manoeuvre not in seen and \
+            if manoeuvre.result is None and manoeuvre not in seen and \
                     manoeuvre.row["t_start"] >= reliable:
                 # more of the record made it another input (a step became a 3211) or none
                 self.manoeuvres.remove(manoeuvre)
-        pending = [m for m in self.manoeuvres if m.final is None]
+        pending = [m for m in self.manoeuvres if m.result is None]
         closing = [m.closes(self.thresholds.settle_time) for m in pending]
         # a window held open by an input under way is looked at again at the next interval
         self._due = min([t for t in closing if t > end], default=float("inf"))
@@ -369,17 +369,17 @@ class LiveSession:
     def _emit_done(self, wait: bool = False) -> None:
         """Emit the estimates whose fits have finished (all of them, with ``wait``)."""
         for manoeuvre in self.manoeuvres:
-            job = manoeuvre.final
+            job = manoeuvre.result
             if not isinstance(job, Future) or not (wait or job.done()):
                 continue
             try:
                 made = job.result()
             except FlightLogError as exc:
                 self.failed[manoeuvre.label] = str(exc)
-                manoeuvre.final = False
+                manoeuvre.result = False
                 continue
             made.emitted_at = datetime.now(UTC)
-            manoeuvre.final = made
+            manoeuvre.result = made
             self._emit(made)
 
     def _close(self) -> None:
