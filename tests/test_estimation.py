@@ -13,6 +13,7 @@ from flightlog.estimation import (
     estimate,
     estimate_flight,
     estimate_per_segment,
+    filtered_span,
     load_derivatives,
     trim_point,
 )
@@ -76,6 +77,33 @@ def test_segments_pool_and_per_segment(flight):
     collective = per_segment[per_segment["axis"] == "theta0"].set_index("derivative")
     assert collective.loc["Z_theta0", "value"] == pytest.approx(
         truth["derivatives"]["Z_theta0"], rel=0.03)
+
+
+def test_a_segment_estimate_depends_on_nothing_after_its_filtered_span(flight):
+    table, _ = flight
+    found = segment(table)
+    one = found[found["kind"] == "3211"].iloc[[0]]
+    start, stop = filtered_span(one.iloc[0])
+    frame = table.to_pandas()
+    time = frame["time"].to_numpy()
+
+    def disturbed(after: float) -> pd.DataFrame:
+        """The flight with every column but time offset from ``after`` on."""
+        changed = frame.copy()
+        later = time > after
+        columns = [c for c in frame.columns if c != "time"]
+        changed.loc[later, columns] = changed.loc[later, columns] + 1.0
+        return changed
+
+    # least squares: its numbers move with any change of the data it fits
+    base = estimate_flight(frame, segments=one, method="ols").derivatives["value"]
+    later = estimate_flight(disturbed(stop), segments=one, method="ols").derivatives["value"]
+    assert_allclose(later, base, rtol=0, atol=0)  # nothing after the span
+    # 0.1 s after the window: in the pad the filter runs over, so the estimate moves
+    end = one["analysis_end"].iloc[0]
+    inside = estimate_flight(disturbed(end + 0.1), segments=one, method="ols").derivatives
+    assert np.abs(inside["value"] - base).max() > 1e-6 * np.abs(base).max()
+    assert (start, stop) == pytest.approx((one["t_start"].iloc[0] - 5.0, end + 0.2))
 
 
 def test_on_a_linear_flight_at_trim_is_the_derivative_and_the_traces_are_flat(flight):
