@@ -36,15 +36,19 @@ def angular_acceleration(rates: np.ndarray, moment: np.ndarray, config: Bo105Con
         External moment L, M, N about the CG. [N m]
     config : Bo105Config
     """
-    p, q, r = np.moveaxis(rates, -1, 0)
+    # by index into one preallocated array: the simulator calls this four times a 5 ms step
+    # on single states, where np.stack's and np.moveaxis' overhead was most of its cost
+    p, q, r = rates[..., 0], rates[..., 1], rates[..., 2]
     ixx, iyy, izz, ixz = config.Ixx, config.Iyy, config.Izz, config.Ixz
     rhs_l = moment[..., 0] + (iyy - izz) * q * r + ixz * p * q
     rhs_m = moment[..., 1] + (izz - ixx) * r * p + ixz * (r**2 - p**2)
     rhs_n = moment[..., 2] + (ixx - iyy) * p * q - ixz * q * r
     det = ixx * izz - ixz**2
-    return np.stack(
-        [(izz * rhs_l + ixz * rhs_n) / det, rhs_m / iyy, (ixz * rhs_l + ixx * rhs_n) / det], -1
-    )
+    out = np.empty(np.broadcast_shapes(np.shape(rates), np.shape(moment)))
+    out[..., 0] = (izz * rhs_l + ixz * rhs_n) / det
+    out[..., 1] = rhs_m / iyy
+    out[..., 2] = (ixz * rhs_l + ixx * rhs_n) / det
+    return out
 
 
 def rigid_body_derivative(
@@ -67,17 +71,17 @@ def rigid_body_derivative(
     numpy.ndarray (..., 9)
         [m/s^2, rad/s^2, rad/s].
     """
-    u, v, w, p, q, r, phi, theta, _ = np.moveaxis(np.asarray(state, dtype=float), -1, 0)
+    state = np.asarray(state, dtype=float)
+    u, v, w, p, q, r, phi, theta = (state[..., k] for k in range(8))
     sphi, cphi, sth, cth = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
     m = config.mass
-    udot = -(w * q - v * r) + force[..., 0] / m - GRAVITY * sth
-    vdot = -(u * r - w * p) + force[..., 1] / m + GRAVITY * cth * sphi
-    wdot = -(v * p - u * q) + force[..., 2] / m + GRAVITY * cth * cphi
-    omega_dot = angular_acceleration(np.stack([p, q, r], -1), moment, config)
-    phidot = p + (q * sphi + r * cphi) * sth / cth
-    thetadot = q * cphi - r * sphi
-    psidot = (q * sphi + r * cphi) / cth
-    return np.concatenate(
-        [np.stack([udot, vdot, wdot], -1), omega_dot, np.stack([phidot, thetadot, psidot], -1)],
-        axis=-1,
-    )
+    out = np.empty(np.broadcast_shapes(state.shape, np.shape(force)[:-1] + (9,),
+                                       np.shape(moment)[:-1] + (9,)))
+    out[..., 0] = -(w * q - v * r) + force[..., 0] / m - GRAVITY * sth
+    out[..., 1] = -(u * r - w * p) + force[..., 1] / m + GRAVITY * cth * sphi
+    out[..., 2] = -(v * p - u * q) + force[..., 2] / m + GRAVITY * cth * cphi
+    out[..., 3:6] = angular_acceleration(state[..., 3:6], moment, config)
+    out[..., 6] = p + (q * sphi + r * cphi) * sth / cth
+    out[..., 7] = q * cphi - r * sphi
+    out[..., 8] = (q * sphi + r * cphi) / cth
+    return out
