@@ -46,6 +46,16 @@ def _transform(matrix, vectors):
     return np.einsum("ij,...j->...i", matrix, vectors)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of 3-vectors along the last axis, component by component: the same
+    numbers without its axis handling, which on single states costs more than the products."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
 def aero_loads(
     state: np.ndarray,
     controls: np.ndarray,
@@ -82,7 +92,7 @@ def aero_loads(
 
     to_shaft = _shaft_rotation(config.shaft_tilt)
     hub = np.asarray(config.hub_position)
-    shaft_velocity = _transform(to_shaft, velocity + np.cross(rates, hub))
+    shaft_velocity = _transform(to_shaft, velocity + _cross(rates, hub))
     main = rotor_loads(
         shaft_velocity,
         _transform(to_shaft, rates),
@@ -92,10 +102,10 @@ def aero_loads(
         flapping="quasi_steady",
     )
     main_force = _transform(to_shaft.T, main.force)
-    main_moment = _transform(to_shaft.T, main.moment) + np.cross(hub, main_force)
+    main_moment = _transform(to_shaft.T, main.moment) + _cross(hub, main_force)
 
     tr_position = np.asarray(config.tail_rotor_position)
-    tr_velocity = velocity + np.cross(rates, tr_position)
+    tr_velocity = velocity + _cross(rates, tr_position)
     tr_controls = np.stack(
         [controls[..., 3], np.zeros_like(controls[..., 3]), np.zeros_like(controls[..., 3])], -1
     )
@@ -108,7 +118,7 @@ def aero_loads(
         flapping="none",
     )
     tail_force = _transform(_BODY_TO_TAIL_ROTOR.T, tail.force)
-    tail_moment = _transform(_BODY_TO_TAIL_ROTOR.T, tail.moment) + np.cross(tr_position, tail_force)
+    tail_moment = _transform(_BODY_TO_TAIL_ROTOR.T, tail.moment) + _cross(tr_position, tail_force)
 
     mu = shaft_velocity / config.main_rotor.tip_speed
     wake_inflow = np.maximum(main.inflow - mu[..., 2], _SMALLEST_WAKE_INFLOW)
