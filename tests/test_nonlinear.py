@@ -51,14 +51,14 @@ def test_every_3211_is_found_on_the_nonlinear_flights(flights):
 
 def test_at_small_amplitude_the_delta_method_gives_the_trim_derivatives(flights):
     figures = flights[1.0].figures
-    # measured: median 1.2 % over the 25 primary derivatives; 3.0 % over the 11 of them
+    # measured: median 1.4 % over the 25 primary derivatives; 3.3 % over the 11 of them
     # that move by more than 20 % even at 1 deg, where least squares is 6.8 % off
     assert figures["rbfn_at_trim_all"] <= 0.02, figures
     assert figures["rbfn_at_trim_moving"] <= 0.5 * figures["ols_moving"], figures
 
 
-@pytest.mark.xfail(strict=True, reason="measured at 1 deg: 3.02 % over the 11 moving "
-                   "derivatives, and 0.52 x least squares over all 25 (1.23 % against 2.39 %); "
+@pytest.mark.xfail(strict=True, reason="measured at 1 deg: 3.34 % over the 11 moving "
+                   "derivatives, and 0.60 x least squares over all 25 (1.43 % against 2.39 %); "
                    "the network's figures move with where its k-means lands, least squares' "
                    "do not")
 def test_at_small_amplitude_within_three_percent_and_half_least_squares(flights):
@@ -82,7 +82,7 @@ def test_at_large_amplitude_the_delta_method_is_nearer_the_trim_than_least_squar
     assert figures["rbfn_at_trim_moving"] <= 0.17, figures
 
 
-@pytest.mark.xfail(strict=True, reason="measured at 4 deg over all 25: 10.2 % against least "
+@pytest.mark.xfail(strict=True, reason="measured at 4 deg over all 25: 10.6 % against least "
                    "squares' 8.1 % (over the 22 moving ones 11.8 % against 14.3 %); the "
                    "network's figures move with where its k-means lands, least squares' do not")
 def test_at_large_amplitude_the_delta_method_is_nearer_the_trim_over_all_25(flights):
@@ -91,14 +91,14 @@ def test_at_large_amplitude_the_delta_method_is_nearer_the_trim_over_all_25(flig
 
 
 @pytest.mark.xfail(strict=True, reason="measured 11.8 % and 0.82 x least squares at 4 deg "
-                   "(5.8 % and 0.66 x at 3 deg): see docs/experiments/nonlinear.md")
+                   "(4.5 % and 0.51 x at 3 deg): see docs/experiments/nonlinear.md")
 def test_at_large_amplitude_at_trim_within_three_percent_and_half_least_squares(flights):
     figures = flights[4.0].figures
     assert figures["rbfn_at_trim_moving"] <= 0.03
     assert figures["rbfn_at_trim_moving"] <= 0.5 * figures["ols_moving"]
 
 
-@pytest.mark.xfail(strict=True, reason="measured median R^2 0.07 at 1 deg and 0.005 at 4 deg: "
+@pytest.mark.xfail(strict=True, reason="measured median R^2 -0.07 at 1 deg and -0.003 at 4 deg: "
                    "four single-axis inputs show the network few of the combinations of "
                    "states and controls the local derivatives move with")
 @pytest.mark.parametrize("amplitude", [1.0, 4.0])
@@ -130,5 +130,5 @@ def test_the_network_predicts_the_sweeps_better_than_the_linear_model(flights):
     assert (check["theil"]["rbfn"] < check["theil"]["ols"]).all(), check
     assert check["r2"]["rbfn"].min() >= 0.88, check
     small = flights[1.0].sweeps
-    # at 1 deg both models predict every load: R^2 0.95-0.999
+    # at 1 deg both models predict every load: R^2 0.94-0.999
     assert small["r2"].min() >= 0.92, small
