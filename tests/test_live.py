@@ -29,6 +29,7 @@ from flightlog.aircraft import load_aircraft
 from flightlog.channel_map import load_channel_map
 from flightlog.estimation import SPAN_PAD, estimate_per_segment
 from flightlog.live import session as live_session
+from flightlog.live import table as live_table
 from flightlog.live.follow import McapFollower
 from flightlog.live.session import SEGMENT_EVERY, LiveSession
 from flightlog.mcap_writer import write_mcap
@@ -272,6 +273,38 @@ def test_live_segments_are_the_offline_segments(watched_long_flight):
         ("time", "p", "q", "r", "theta0", "theta1s", "theta1c", "theta0tr")}
     assert len(windows) <= table.num_rows / session.live.rate / SEGMENT_EVERY + 2 * 5 + 1
 
+
+def test_without_the_record_a_session_holds_a_bounded_window_and_estimates_the_same(
+        watched_long_flight, tmp_path):
+    _, kept, made, _, _ = watched_long_flight
+    data = kept.path.with_name("whole.mcap").read_bytes()
+    path, sink = tmp_path / "live.mcap", Collected()
+    session = LiveSession(path, kept.mapping, kept.aircraft, interval=0.0, sinks=[sink],
+                          keep_record=False)
+    rows_held, samples_held = [], []
+    pieces = 1100
+    with pytest.MonkeyPatch.context() as patch, path.open("wb") as stream:
+        patch.setattr(live_table, "BLOCK_ROWS", 1024)  # 5 s: let go of in a 110 s flight
+        patch.setattr(live_session, "EXTEND_EVERY", 0.0)  # as the kept session was stepped
+        for k in range(pieces):
+            stream.write(data[len(data) * k // pieces:len(data) * (k + 1) // pieces])
+            stream.flush()
+            session.step()
+            if session.live.started:
+                rows_held.append(session.live.num_rows - session.live.first_row)
+                samples_held.append(sum(len(t.time_ns) for t in session.topics.values()))
+        session.step()
+    assert session.table is None and session.live.num_rows == kept.live.num_rows == 22001
+    # rows: the segmenter's 40 s look back from the oldest open moment (up to 15 s behind),
+    # a fit's 5 s lead and a block; measured 13 395 of the 22 001 at most
+    assert max(rows_held) <= 14_000
+    # samples: the alignment's context twice over and the small reads not yet joined;
+    # measured 1 492 at most of the 77 006 messages
+    assert max(samples_held) <= 2_000
+    # the estimates of the session that kept everything, bit for bit
+    assert [e.segment for e in sink.made] == [e.segment for e in made]
+    for lean, full in zip(sink.made, made, strict=True):
+        pd.testing.assert_frame_equal(lean.derivatives, full.derivatives, check_exact=True)
 
 def test_live_estimates_are_the_offline_estimates(watched_long_flight):
     _, session, made, table, _ = watched_long_flight

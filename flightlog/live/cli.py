@@ -69,8 +69,9 @@ def watch_command(recording: Path, mapping: Path, aircraft: str | None, output: 
     log = DerivativeLog(log_path) if log_path else None
     if log:
         sinks.append(log)
+    # memory bounded however long the flight: no table of the whole record at the end
     session = LiveSession(recording, channel_map, plane, method=method, interval=interval,
-                          sinks=sinks)
+                          sinks=sinks, keep_record=False)
     stderr.print(f"watching {recording}" + ("" if recording.exists() else " (not there yet)")
                  + "; Ctrl-C ends", highlight=False)
     last_data = time.monotonic()
@@ -96,7 +97,7 @@ def watch_command(recording: Path, mapping: Path, aircraft: str | None, output: 
 def _summary(session, log_path: Path | None, output: Path | None) -> None:
     estimated = [e for name, e in session.reported.items()]
     stdout.print(f"{session.path.name}: {sum(session.counts.values())} messages, "
-                 f"{session.table.num_rows if session.table is not None else 0} rows, "
+                 f"{session.live.num_rows} rows, "
                  f"{len(session.segments)} segments, {len(estimated)} manoeuvres estimated"
                  + (f", {session.undecodable} messages not decodable"
                     if session.undecodable else ""))

@@ -44,6 +44,7 @@ from flightlog.errors import ChannelMapError, FlightLogError
 from flightlog.estimation import (
     DEFAULT_OUTPUTS,
     LOWPASS,
+    SPAN_LEAD,
     SPAN_PAD,
     default_inputs,
     derivative_rows,
@@ -51,7 +52,7 @@ from flightlog.estimation import (
     filtered_span,
 )
 from flightlog.live.follow import McapFollower
-from flightlog.live.table import LiveTable, TopicBlocks
+from flightlog.live.table import CONTEXT, LiveTable, TopicBlocks
 from flightlog.readers import attitude
 from flightlog.readers.mcap_fast import columns_decoder
 from flightlog.readers.mcap_reader import (
@@ -133,13 +134,18 @@ class LiveSession:
         Objects with ``estimated(Estimated)``, called with every estimate, and optionally
         ``flight_rows(table, segments)``, called with the rows added since the last call and the
         manoeuvres whose window has closed, :attr:`closed` (:mod:`flightlog.live.sinks`).
+    keep_record : bool
+        Keep every sample and row, for :attr:`table` (the whole record, as ``ingest`` builds
+        it) at the end. Without it the session lets go of what nothing will read again (rows
+        older than the segmenter's look back, samples older than the alignment's context),
+        and its memory stays bounded however long the flight; :attr:`table` is then None.
     """
 
     def __init__(self, path: str | Path, mapping: ChannelMap, aircraft: Aircraft | None, *,
                  rate: float | None = None, kinds: tuple[str, ...] = ("3211", "doublet",
                                                                       "sweep", "step"),
                  method: str = "both", interval: float = 0.5, lowpass: float | None = LOWPASS,
-                 seed: int = 0, sinks: list | None = None) -> None:
+                 seed: int = 0, sinks: list | None = None, keep_record: bool = True) -> None:
         self.path, self.aircraft, self.rate = Path(path), aircraft, rate
         self.mapping = mapping
         self._components, self._quaternions = attitude.components(mapping)
@@ -156,6 +162,7 @@ class LiveSession:
         self.kinds, self.method, self.interval = kinds, method, interval
         self.options = {"lowpass": lowpass, "seed": seed}
         self.sinks = sinks or []
+        self.keep_record = keep_record
         self.thresholds = Thresholds()
         self.manoeuvres: list[Manoeuvre] = []
         self.failed: dict[str, str] = {}  # manoeuvres whose fit failed, with why
@@ -201,8 +208,8 @@ class LiveSession:
     @property
     def table(self) -> pa.Table | None:
         """The flight table: at the end, that of the whole record as ``ingest`` builds it;
-        before, the final rows so far."""
-        if self._table is not None:
+        before, the final rows so far. None without ``keep_record``."""
+        if self._table is not None or not self.keep_record:
             return self._table
         return self.live.rows(0) if self.live.started else None
 
@@ -243,7 +250,21 @@ class LiveSession:
             self._update_recursive()
         if last:
             self._close()
+        elif not self.keep_record and added:
+            self._forget()
         return len(messages)
+
+    def _forget(self) -> None:
+        """Let go of the rows before the oldest one the segmenter, a fit still to come, the
+        sinks or the recursive estimate will read, and of the samples older than the
+        alignment's context before the rows still to come (twice over)."""
+        rate = self.live.rate
+        oldest = min(self.live.row_at(max(self._settled - LOOKBACK - SPAN_LEAD, 0.0)) - 1,
+                     self._sent_rows, self._recursive_rows)
+        self.live.forget(oldest)
+        pending = (self.live.num_rows - self.live.hold) / rate - 2 * CONTEXT
+        for topic in self.topics.values():
+            topic.forget(self.live.start_ns + int(pending * 1e9))
 
     def _decode(self, channel, batch: list) -> None:
         """One channel's new messages, decoded in bulk as the fast path decodes a chunk
@@ -386,7 +407,7 @@ class LiveSession:
         """The end: the last fits awaited and emitted, the table of the whole record built."""
         self._emit_done(wait=True)
         self._fits.shutdown()
-        if self.live.started:
+        if self.live.started and self.keep_record:
             self._table = self.live.finish(self.topics, self.counts)
         self._closed = True
 

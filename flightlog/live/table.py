@@ -69,6 +69,13 @@ class TopicBlocks:
                 [np.concatenate(columns) for columns in zip(*(v for _, v in blocks),
                                                            strict=True)])
 
+    def forget(self, before_ns: int) -> None:
+        """Let go of the leading blocks that end before ``before_ns``: samples no new row's
+        alignment will see."""
+        while len(self._blocks) > 1 and self._blocks[0][0][-1] < before_ns:
+            del self._blocks[0]
+        self._small = min(self._small, len(self._blocks))
+
     @property
     def first_ns(self) -> int | None:
         return int(self._blocks[0][0][0]) if self._blocks else None
@@ -122,6 +129,7 @@ class LiveTable:
         self._start_ns = 0
         self._hold = 0  # rows the differentiator needs after a row before it is final
         self._blocks: list[np.ndarray] = []
+        self._forgotten = 0  # leading blocks let go of (:meth:`forget`)
         self._affine: dict[str, tuple[float, float]] = {}
         self._units: dict[str, str] = {}
 
@@ -133,6 +141,11 @@ class LiveTable:
     @property
     def started(self) -> bool:
         return self.schema is not None
+
+    @property
+    def hold(self) -> int:
+        """Rows the differentiator needs after a row before it is final."""
+        return self._hold
 
     @property
     def end_time(self) -> float:
@@ -216,6 +229,17 @@ class LiveTable:
         offset, slope = self._affine[spec.name]
         return values * slope + offset if offset else values * slope
 
+    @property
+    def first_row(self) -> int:
+        """The first row still held (:meth:`forget`)."""
+        return self._forgotten * BLOCK_ROWS
+
+    def forget(self, before_row: int) -> None:
+        """Let go of the leading blocks of rows that all lie before ``before_row``."""
+        while len(self._blocks) > 1 and (self._forgotten + 1) * BLOCK_ROWS <= before_row:
+            del self._blocks[0]
+            self._forgotten += 1
+
     def _append(self, values: np.ndarray) -> None:
         done = 0
         while done < len(values):
@@ -231,11 +255,14 @@ class LiveTable:
         """Rows ``start`` to ``stop - 1`` as one array, columns as in :attr:`schema`."""
         stop = self.num_rows if stop is None else min(stop, self.num_rows)
         start = max(0, min(start, stop))
+        if start < self.first_row and stop > start:
+            raise ValueError(f"rows from {start} asked, the first held is {self.first_row}")
         pieces = []
         for index in range(start // BLOCK_ROWS, (stop - 1) // BLOCK_ROWS + 1 if stop > start
                            else start // BLOCK_ROWS):
             lo, hi = index * BLOCK_ROWS, (index + 1) * BLOCK_ROWS
-            pieces.append(self._blocks[index][max(start, lo) - lo:min(stop, hi) - lo])
+            block = self._blocks[index - self._forgotten]
+            pieces.append(block[max(start, lo) - lo:min(stop, hi) - lo])
         if not pieces:
             return np.empty((0, len(self.schema)))
         return pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
