@@ -11,7 +11,8 @@ by ``writer_behind_s`` at the end) adds its delay to it.
 Throughput: the logger layout (700 messages/s) at the pace that makes ``--rate`` messages/s,
 over ``--minutes`` of flight; the watcher's CPU time while it follows the file (from the
 first write to its exit: its start-up, the imports, is ``startup_cpu_s`` beside) over that
-wall time, and its peak resident memory.
+wall time, and its resident memory: at its peak, halfway through and at the end
+(:func:`follow_memory`).
 
     python -m tools.bench.bench_live [--speedup 10] [--rate 5000] [--minutes 5] [--quick]
 """
@@ -24,6 +25,7 @@ import resource
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from datetime import datetime
 from pathlib import Path
@@ -64,10 +66,14 @@ def watched(frame: pd.DataFrame, folder: Path, pace: float) -> dict:
     watch.stderr.readline()  # "watching ...": set up, waiting for the file
     started = time.time()
     startup = process_cpu(watch.pid)
+    rss: list[tuple[float, float]] = []
+    memory = threading.Thread(target=follow_memory, args=(watch, rss), daemon=True)
+    memory.start()
     write_mcap(frame["time"].to_numpy(), signals, path, pace=pace)
     written = time.time()
     watch.wait(timeout=600)
     finished = time.time()
+    memory.join()
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     rows = pd.read_csv(log)
     made = rows[rows["method"] != "recursive"].groupby("segment").first()
@@ -81,7 +87,25 @@ def watched(frame: pd.DataFrame, folder: Path, pace: float) -> dict:
             "startup_cpu_s": startup, "cpu_cores": cpu / (finished - started),
             "after_last_write_s": finished - written,
             "writer_behind_s": written - started - float(frame["time"].iloc[-1]) / pace,
-            "peak_mb": after.ru_maxrss / 1024}
+            "peak_mb": rss[-1][1], "rss_half_mb": rss[len(rss) // 2][0],
+            "rss_end_mb": rss[-1][0]}
+
+
+def follow_memory(process: subprocess.Popen, rss: list) -> None:
+    """Append (resident, peak resident) of ``process``, MB, every 0.1 s until it exits.
+
+    From ``/proc/PID/status`` (VmRSS, VmHWM: the process's own image since its exec), not
+    ``getrusage``: a child's ``ru_maxrss`` keeps the peak of the parent it was forked from,
+    here the benchmark holding the whole simulated flight (1.1 GB for an hour)."""
+    while process.poll() is None:
+        try:
+            fields = dict(line.split(":", 1) for line in
+                          Path(f"/proc/{process.pid}/status").read_text().splitlines())
+            rss.append((int(fields["VmRSS"].split()[0]) / 1024,
+                        int(fields["VmHWM"].split()[0]) / 1024))
+        except (OSError, KeyError, ValueError):
+            break  # gone, or exited and not yet reaped (no memory lines)
+        time.sleep(0.1)
 
 
 def process_cpu(pid: int) -> float:
