@@ -404,7 +404,8 @@ class LiveSession:
             self._emit(made)
 
     def _close(self) -> None:
-        """The end: the last fits awaited and emitted, the table of the whole record built."""
+        """The end: the last fits awaited and emitted; with ``keep_record``, the table of the
+        whole record built."""
         self._emit_done(wait=True)
         self._fits.shutdown()
         if self.live.started and self.keep_record:
