@@ -215,8 +215,8 @@ def watched_long_flight(tmp_path_factory):
     whole = folder / "whole.mcap"
     map_path = write_mcap(frame["time"].to_numpy(), signals, whole, pace=1e6)
     data = whole.read_bytes()
-    path, sink = folder / "live.mcap", Collected()
-    session = LiveSession(path, load_channel_map(map_path), load_aircraft("bo105"),
+    sink = Collected()
+    session = LiveSession(folder / "live.mcap", load_channel_map(map_path), load_aircraft("bo105"),
                           interval=0.0, sinks=[sink])
     windows = []  # what the segmenter was given, run by run
 
@@ -224,18 +224,33 @@ def watched_long_flight(tmp_path_factory):
         windows.append(window)
         return segment(window, *args, **kwargs)
 
-    pieces = 1100
-    with pytest.MonkeyPatch.context() as patch, path.open("wb") as stream:
+    tables = []  # the rows before the last piece
+
+    def before_end(k: int) -> None:
+        if k == PIECES - 2:
+            tables.append(session.live.rows(0))
+
+    with pytest.MonkeyPatch.context() as patch:
         patch.setattr(live_session, "segment", segment_window)
+        stepped_through(session, data, before_end)
+    return tables[0], session, sink.made, read_flight(whole, map_path), windows
+
+
+#: The long flight is written in this many pieces, the session stepped after each.
+PIECES = 1100
+
+
+def stepped_through(session: LiveSession, data: bytes, after_step=lambda k: None) -> None:
+    """Write ``data`` to the session's file in ``PIECES`` pieces, stepping it after each (and
+    calling ``after_step(k)``), then once more."""
+    with pytest.MonkeyPatch.context() as patch, session.path.open("wb") as stream:
         patch.setattr(live_session, "EXTEND_EVERY", 0.0)  # each step: as fast as it may be
-        for k in range(pieces):
-            stream.write(data[len(data) * k // pieces:len(data) * (k + 1) // pieces])
+        for k in range(PIECES):
+            stream.write(data[len(data) * k // PIECES:len(data) * (k + 1) // PIECES])
             stream.flush()
             session.step()
-            if k == pieces - 2:
-                before_end = session.live.rows(0)
+            after_step(k)
         session.step()
-    return before_end, session, sink.made, read_flight(whole, map_path), windows
 
 
 def test_live_table_grows_to_the_table_ingest_builds(watched_long_flight):
@@ -278,22 +293,19 @@ def test_without_the_record_a_session_holds_a_bounded_window_and_estimates_the_s
         watched_long_flight, tmp_path):
     _, kept, made, _, _ = watched_long_flight
     data = kept.path.with_name("whole.mcap").read_bytes()
-    path, sink = tmp_path / "live.mcap", Collected()
-    session = LiveSession(path, kept.mapping, kept.aircraft, interval=0.0, sinks=[sink],
-                          keep_record=False)
+    sink = Collected()
+    session = LiveSession(tmp_path / "live.mcap", kept.mapping, kept.aircraft, interval=0.0,
+                          sinks=[sink], keep_record=False)
     rows_held, samples_held = [], []
-    pieces = 1100
-    with pytest.MonkeyPatch.context() as patch, path.open("wb") as stream:
+
+    def held(_: int) -> None:
+        if session.live.started:
+            rows_held.append(session.live.num_rows - session.live.first_row)
+            samples_held.append(sum(len(t.time_ns) for t in session.topics.values()))
+
+    with pytest.MonkeyPatch.context() as patch:
         patch.setattr(live_table, "BLOCK_ROWS", 1024)  # 5 s: let go of in a 110 s flight
-        patch.setattr(live_session, "EXTEND_EVERY", 0.0)  # as the kept session was stepped
-        for k in range(pieces):
-            stream.write(data[len(data) * k // pieces:len(data) * (k + 1) // pieces])
-            stream.flush()
-            session.step()
-            if session.live.started:
-                rows_held.append(session.live.num_rows - session.live.first_row)
-                samples_held.append(sum(len(t.time_ns) for t in session.topics.values()))
-        session.step()
+        stepped_through(session, data, held)  # as the kept session was stepped
     assert session.table is None and session.live.num_rows == kept.live.num_rows == 22001
     # rows: the segmenter's 40 s look back from the oldest open moment (up to 15 s behind),
     # a fit's 5 s lead and a block; measured 13 395 of the 22 001 at most
