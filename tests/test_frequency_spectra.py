@@ -7,7 +7,7 @@ import pytest
 import scipy.signal
 from numpy.testing import assert_allclose
 
-from flightlog.frequency import plants, spectra
+from flightlog.frequency import noise, plants, spectra
 from flightlog.frequency.cost import coherence_weight, tischler_cost
 
 RATE = 100.0
@@ -94,35 +94,87 @@ def _random_input_records(seeds: int, window: float | None):
 
 
 @pytest.mark.parametrize("window", [12.5, None], ids=["one_window", "composite"])
-def test_random_error_against_the_scatter_over_seeds(window):
+def test_with_a_new_random_input_each_time_the_coherence_error_is_the_scatter(window):
+    """A new input on each repeat changes the windows' leakage as well as the noise: the
+    scatter is the coherence error's, and well above what the noise alone gives."""
     plant, responses = _random_input_records(50, window)
     frequency = responses[0].frequency
     estimates = np.array([r.response for r in responses])
-    reported = np.sqrt(np.mean([r.random_error**2 for r in responses], axis=0))
     phase_scatter = np.std(np.angle(estimates / plant.response(frequency)), axis=0)
-    ratio = float(np.median(phase_scatter / reported))
-    # measured: 1.01 for one window, 0.70 for the composite (its windows share the record)
+
+    def ratio(error):
+        return float(np.median(phase_scatter / np.sqrt(np.mean(
+            [getattr(r, error) ** 2 for r in responses], axis=0))))
+
+    # measured: 1.01 for one window, 0.70 for the composite (its windows share the
+    # record); the noise alone 8.4 and 3.2 times below the scatter
     if window is None:
-        assert 0.55 <= ratio <= 0.85
+        assert 0.55 <= ratio("coherence_error") <= 0.85
+        assert 2.2 <= ratio("random_error") <= 4.5
     else:
-        assert 0.7 <= ratio <= 1.3
+        assert 0.7 <= ratio("coherence_error") <= 1.3
+        assert 6.0 <= ratio("random_error") <= 11.0
 
 
-def test_random_error_of_a_sweep_at_1_percent_noise_is_conservative(swept):
-    """With a deterministic sweep the coherence lost to the windows themselves dominates
-    1 % noise: the random error bounds the scatter over seeds without matching it."""
+def test_random_error_of_a_repeated_sweep_is_the_scatter_over_noise_seeds(swept):
+    """The same sweep under 50 noise draws: the random error, from the output's noise,
+    is the scatter of magnitude and phase; the coherence error also counts the windows'
+    leakage, which every draw shares, and lies far above it."""
     plant, clean = swept
+    grid = GRID[::5]
     responses = []
     for seed in range(50):
         _, control, output = plants.sweep_record(plant, seed=seed, clean=clean)
-        responses.append(spectra.frequency_response(control, output, RATE, GRID[::5]))
-    estimates = np.array([r.response for r in responses])
+        responses.append(spectra.frequency_response(control, output, RATE, grid))
+    relative = np.array([r.response for r in responses]) / plant.response(grid)
+    phase_scatter = np.std(np.angle(relative), axis=0)
+    magnitude_scatter = np.std(np.log(np.abs(relative)), axis=0)
     reported = np.mean([r.random_error for r in responses], axis=0)
-    scatter = np.std(np.angle(estimates / plant.response(GRID[::5])), axis=0)
-    ratio = np.median(scatter / reported)
-    # measured: 0.03 (second order), 0.2 (hingeless pitch)
-    assert ratio < 0.5
-    assert (scatter < 1.3 * reported).mean() > 0.9
+    by_coherence = np.mean([r.coherence_error for r in responses], axis=0)
+    # measured: phase 1.01 and 1.05, magnitude 1.02 and 1.05 (second order, hingeless);
+    # the coherence error 0.03 and 0.06
+    assert 0.85 <= np.median(phase_scatter / reported) <= 1.2
+    assert 0.85 <= np.median(magnitude_scatter / reported) <= 1.2
+    assert np.median(phase_scatter / by_coherence) < 0.1
+
+
+def _noise_density(plant, clean, frequency):
+    """Density of the 1 % noise of :func:`plants.sweep_record` on the output, the input's
+    through the plant included. [rad^2 / (rad/s)]"""
+    control, output = clean
+    return ((0.01 * output.std()) ** 2 + np.abs(plant.response(frequency)) ** 2
+            * (0.01 * control.std()) ** 2) / (np.pi * RATE)
+
+
+def test_noise_of_a_swept_plant_is_its_measurement_noise(swept):
+    plant, clean = swept
+    truth = _noise_density(plant, clean, GRID)
+    medians = []
+    for seed in range(3):
+        _, control, output = plants.sweep_record(plant, seed=seed, clean=clean)
+        medians.append(np.median(noise.noise_autospectrum(control, output, RATE, GRID) / truth))
+    # measured: 0.87-1.09 (second order), 1.03-1.17 (hingeless pitch)
+    assert 0.8 <= min(medians) and max(medians) <= 1.25
+
+
+def test_records_joined_mid_sweep_are_fitted_one_by_one(swept):
+    """Two flights' 30-70 s joined: the junction's transient is not smooth in frequency."""
+    plant, clean = swept
+    cut = slice(3000, 7000)
+    truth = _noise_density(plant, clean, GRID)
+    apart, together = [], []
+    for pair in [(0, 7), (1, 8), (2, 9), (3, 10), (4, 11)]:
+        pieces = [plants.sweep_record(plant, seed=seed, clean=clean) for seed in pair]
+        control = np.concatenate([p[1][cut] for p in pieces])
+        output = np.concatenate([p[2][cut] for p in pieces])
+        apart.append(np.median(noise.noise_autospectrum(control, output, RATE, GRID,
+                                                        starts=[4000]) / truth))
+        together.append(np.median(noise.noise_autospectrum(control, output, RATE, GRID)
+                                  / truth))
+    # measured: apart 0.81-1.17 (median 1.07) and 1.04-1.31 (1.13); as one record 1.17
+    # times more (median; second order) and 1.6 (hingeless pitch)
+    assert 0.9 <= np.median(apart) <= 1.25
+    assert np.median(np.array(together) / apart) > 1.1
 
 
 def test_conditioning_removes_a_correlated_secondary_input():

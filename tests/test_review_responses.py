@@ -23,6 +23,7 @@ def second_order(conditioned: bool = True) -> pd.DataFrame:
         "frequency_rad_s": omega, "magnitude_db": 20 * np.log10(np.abs(response)),
         "phase_deg": np.rad2deg(np.unwrap(np.angle(response))),
         "coherence": np.where(omega >= 1.0, 0.95, 0.3), "random_error": 0.02,
+        "coherence_error": 0.05,
         "conditioned": conditioned})
     frame.attrs["ratio_units"] = {"theta1s->q": "1/s"}
     return frame[COLUMNS]

@@ -50,8 +50,9 @@ def _band(text: str | None) -> tuple[float, float] | None:
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               help="Response CSV: input, output, frequency_hz, frequency_rad_s, magnitude_db, "
                    "phase_deg, coherence (partial when conditioned), random_error (relative "
-                   "magnitude error, = phase error in rad), conditioned; the unit of each "
-                   "ratio on its first line.")
+                   "magnitude error from the output's noise, = phase error in rad), "
+                   "coherence_error (the same from the windows' coherence: noise and "
+                   "window leakage), conditioned; the unit of each ratio on its first line.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Bode plot PNG (magnitude, phase, coherence).")
 def frequency_response_command(flight: Path, mapping: Path | None, aircraft: str | None,

@@ -28,7 +28,7 @@ from flightlog.frequency import spectra
 from flightlog.schema import CANONICAL, unit_of
 
 COLUMNS = ["input", "output", "frequency_hz", "frequency_rad_s", "magnitude_db", "phase_deg",
-           "coherence", "random_error", "conditioned"]
+           "coherence", "random_error", "coherence_error", "conditioned"]
 #: Frequency range when the segments do not give one (a sweep of 0.3-12 rad/s). [rad/s]
 DEFAULT_BAND = (0.3, 12.0)
 POINTS = 100
@@ -53,14 +53,16 @@ def ratio_unit(output_unit: str, input_unit: str) -> str:
 
 
 def records(frame: pd.DataFrame, columns: Sequence[str], segments: pd.DataFrame | None,
-            kind: str, axis: str) -> tuple[np.ndarray, float, tuple[float, float] | None]:
+            kind: str, axis: str
+            ) -> tuple[np.ndarray, float, tuple[float, float] | None, list[int]]:
     """The chosen records joined, shape (n_columns, n_samples); the sample rate [Hz]; the
-    sweep range of the segments [rad/s] if they give one."""
+    sweep range of the segments [rad/s] if they give one; the samples at which the second
+    and later records begin."""
     time = frame["time"].to_numpy(dtype=float)
     rate = 1.0 / float(np.median(np.diff(time)))
     data = frame[list(columns)].to_numpy(dtype=float).T
     if segments is None:
-        return data - data.mean(axis=1, keepdims=True), rate, None
+        return data - data.mean(axis=1, keepdims=True), rate, None, []
     chosen = segments[(segments["kind"] == kind) & (segments["axis"] == axis)]
     if chosen.empty:
         raise RecordingError(f"no {kind} segment on {axis} among the {len(segments)} segments")
@@ -72,7 +74,8 @@ def records(frame: pd.DataFrame, columns: Sequence[str], segments: pd.DataFrame 
     band = None
     if {"f_min", "f_max"} <= set(chosen.columns) and chosen["f_min"].notna().all():
         band = (float(chosen["f_min"].min()), float(chosen["f_max"].max()))
-    return np.concatenate(parts, axis=1), rate, band
+    starts = np.cumsum([part.shape[1] for part in parts])[:-1]
+    return np.concatenate(parts, axis=1), rate, band, [int(k) for k in starts]
 
 
 def frequency_response_frame(table: pa.Table | pd.DataFrame, input: str, outputs: Sequence[str],
@@ -116,7 +119,8 @@ def frequency_response_frame(table: pa.Table | pd.DataFrame, input: str, outputs
     if missing:
         raise SignalNotFoundError(f"flight table has no column {', '.join(missing)} for the "
                                   f"frequency response (it has: {', '.join(frame.columns)})")
-    data, rate, swept = records(frame, [input, *condition, *outputs], segments, kind, input)
+    data, rate, swept, starts = records(frame, [input, *condition, *outputs], segments, kind,
+                                        input)
     # a control nobody moved carries nothing to condition out (and would make the
     # spectral matrix singular)
     moving = [k for k in range(1, 1 + len(condition)) if np.ptp(data[k]) > 0.0]
@@ -127,14 +131,16 @@ def frequency_response_frame(table: pa.Table | pd.DataFrame, input: str, outputs
     grid = spectra.log_grid(low, min(high, 0.99 * np.pi * rate), points)
     inputs_count = 1 + len(condition)
     responses = spectra.frequency_responses(data[:inputs_count], data[inputs_count:], rate,
-                                            grid, windows)
+                                            grid, windows, starts=starts)
     pieces = []
     for name, response in zip(outputs, responses, strict=True):
         pieces.append(pd.DataFrame({
             "input": input, "output": name, "frequency_hz": grid / (2.0 * np.pi),
             "frequency_rad_s": grid, "magnitude_db": response.magnitude_db,
             "phase_deg": response.phase_deg, "coherence": response.coherence,
-            "random_error": response.random_error, "conditioned": response.conditioned}))
+            "random_error": response.random_error,
+            "coherence_error": response.coherence_error,
+            "conditioned": response.conditioned}))
     result = pd.concat(pieces, ignore_index=True)[COLUMNS]
     result.attrs["ratio_units"] = {
         f"{input}->{name}": ratio_unit(_unit(table, frame, name), _unit(table, frame, input))

@@ -26,16 +26,26 @@ Conventions (Tischler & Remple [1], ch. 7-8; Bendat & Piersol [2], ch. 9 and 11)
 
       eps_r = sqrt(1 - gamma^2) / (|gamma| sqrt(2 (n_d - q + 1)))
 
-  with ``q`` inputs and ``n_d`` the number of independent averages. Overlapped segments
+  with ``q`` inputs and ``n_d`` the number of independent averages. ``gamma^2`` here is
+  the coherence the output's noise alone leaves, ``(1 - gamma^2) / gamma^2 = G_vv / (|H|^2
+  G_11)`` with ``G_vv`` the noise density of :mod:`flightlog.frequency.noise` and
+  ``G_11`` the primary input's autospectrum (conditioned on the others): the scatter a
+  repeat of the same input would show. The windows also lose coherence to leakage (the
+  response, inside a window, to input flown before it opened): the same error on every
+  repeat of one sweep, a different one for each random input or each pilot's sweep. The
+  same form on the windows' coherence, which counts both, is ``coherence_error``, what
+  CIFER reports as random error. Where no noise density can be had (a record too short
+  for the local fit) the random error is the coherence error. Overlapped segments
   are not independent: after Welch [3], ``n_d = K / (1 + 2 sum_k (1 - k/K) rho_k^2)`` for
   ``K`` segments, ``rho_k = sum w[n] w[n + k D] / sum w^2`` at the segment step ``D``. For
   the Hann window at 80 % overlap ``1 + 2 sum rho_k^2`` is 2.41 (:data:`OVERLAP_FACTOR`):
   K overlapped segments are worth about K / 2.41 independent ones.
 - **Composite** [1, Sec. 8.6]: the spectral matrices of the window lengths are averaged at
-  each frequency with weights ``1 / eps_r^2`` of that window there, a window taking part
+  each frequency with weights ``1 / eps^2``, ``eps`` the coherence error of that window
+  there, a window taking part
   only from two of its periods up (``omega >= 4 pi / T_w``) and with at least
-  ``MIN_DEGREES`` degrees of freedom ``n_d - q + 1`` for its ``q`` inputs. The composite response,
-  coherences and random error follow from the averaged matrix, with ``n_d`` the same
+  ``MIN_DEGREES`` degrees of freedom ``n_d - q + 1`` for its ``q`` inputs. The composite
+  response, coherences and errors follow from the averaged matrix, with ``n_d`` the same
   weighted average of the windows' ``n_d``; the windows being cut from the same record,
   their errors are not independent and are not pooled as if they were.
 
@@ -52,12 +62,14 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.signal
 
 from flightlog.errors import FlightLogError
+from flightlog.frequency.noise import noise_autospectrum
 
 #: Overlap of consecutive segments, a fraction of the window length. [-]
 OVERLAP = 0.8
@@ -214,11 +226,16 @@ class FrequencyResponse:
         Coherence of the output with all inputs together (the ordinary one for a single
         input). [-]
     random_error : array (n_f,)
-        Relative random error of the magnitude; also the phase error in radians. [-]
+        Relative random error of the magnitude from the output's noise; also the phase
+        error in radians. [-]
+    coherence_error : array (n_f,)
+        The same from the windows' coherence: noise and window leakage. [-]
     averages : array (n_f,)
         Independent averages ``n_d`` behind each point. [-]
     input_autospectrum, output_autospectrum : array (n_f,)
         ``G_xx`` of the primary input and ``G_yy`` of the output. [unit^2 / (rad/s)]
+    noise_autospectrum : array (n_f,)
+        ``G_vv``, the output's noise density behind the random error. [unit^2 / (rad/s)]
     conditioned : bool
         Whether secondary inputs were conditioned out.
     windows : tuple of float
@@ -230,9 +247,11 @@ class FrequencyResponse:
     coherence: np.ndarray
     multiple_coherence: np.ndarray
     random_error: np.ndarray
+    coherence_error: np.ndarray
     averages: np.ndarray
     input_autospectrum: np.ndarray
     output_autospectrum: np.ndarray
+    noise_autospectrum: np.ndarray
     conditioned: bool
     windows: tuple[float, ...]
 
@@ -248,8 +267,11 @@ class FrequencyResponse:
         return np.rad2deg(np.unwrap(np.angle(self.response)))
 
 
-def _from_matrix(matrix: np.ndarray, averages: np.ndarray) -> dict[str, np.ndarray]:
-    """Response of the last signal to the first, conditioned on those between."""
+def _from_matrix(matrix: np.ndarray, averages: np.ndarray,
+                 noise: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Response of the last signal to the first, conditioned on those between; the random
+    error from the output's noise density ``noise`` where it is finite, else from the
+    coherence."""
     inputs = matrix.shape[1] - 1
     gxx, gxy, gyy = matrix[:, :inputs, :inputs], matrix[:, :inputs, inputs], \
         matrix[:, inputs, inputs].real
@@ -266,16 +288,21 @@ def _from_matrix(matrix: np.ndarray, averages: np.ndarray) -> dict[str, np.ndarr
         gyy_rest = (gyy - np.einsum("fr,fr->f", gxy[:, 1:].conj(), to_rest[..., 1])).real
     partial = np.clip(np.abs(g1y) ** 2 / (g11 * gyy_rest), 1e-12, 1.0)
     degrees = np.maximum(averages - inputs + 1, 1.0)
-    error = np.sqrt((1.0 - partial) / (2.0 * degrees * partial))
+    coherence_error = np.sqrt((1.0 - partial) / (2.0 * degrees * partial))
+    random_error = coherence_error
+    if noise is not None:
+        signal = np.abs(solved[:, 0]) ** 2 * g11
+        random_error = np.where(np.isfinite(noise),
+                                np.sqrt(noise / (2.0 * degrees * signal)), coherence_error)
     return {"response": solved[:, 0], "coherence": partial, "multiple_coherence": multiple,
-            "random_error": error, "input_autospectrum": gxx[:, 0, 0].real,
-            "output_autospectrum": gyy}
+            "random_error": random_error, "coherence_error": coherence_error,
+            "input_autospectrum": gxx[:, 0, 0].real, "output_autospectrum": gyy}
 
 
 def frequency_responses(inputs: np.ndarray, outputs: np.ndarray, rate: float,
                         frequency: np.ndarray, windows: np.ndarray | None = None,
-                        overlap: float = OVERLAP, taper: str = TAPER
-                        ) -> list[FrequencyResponse]:
+                        overlap: float = OVERLAP, taper: str = TAPER,
+                        starts: Sequence[int] = ()) -> list[FrequencyResponse]:
     """Composite frequency responses of each output to the first input.
 
     Parameters
@@ -293,6 +320,8 @@ def frequency_responses(inputs: np.ndarray, outputs: np.ndarray, rate: float,
         Overlap of consecutive segments. [-]
     taper : str
         Segment taper.
+    starts : sequence of int
+        Samples at which further records joined end to end begin (for the noise density).
 
     Returns
     -------
@@ -337,7 +366,7 @@ def frequency_responses(inputs: np.ndarray, outputs: np.ndarray, rate: float,
         enough = [n_d - inputs_count + 1 >= MIN_DEGREES for _, n_d, _ in per_window]
         for (matrix, n_d, valid), sufficient in zip(per_window, enough, strict=True):
             sub = matrix[:, chosen][:, :, chosen]
-            error = _from_matrix(sub, np.full(frequency.size, n_d))["random_error"]
+            error = _from_matrix(sub, np.full(frequency.size, n_d))["coherence_error"]
             matrices.append(sub)
             weights.append(np.where(valid & sufficient, 1.0 / np.maximum(error, 1e-12) ** 2,
                                     0.0))
@@ -350,8 +379,10 @@ def frequency_responses(inputs: np.ndarray, outputs: np.ndarray, rate: float,
         weights /= weights.sum(axis=0)
         matrix = np.einsum("wf,wfij->fij", weights, np.array(matrices))
         n_d = weights.T @ np.array(averages)
-        parts = _from_matrix(matrix, n_d)
+        noise = noise_autospectrum(inputs, outputs[k], rate, frequency, starts)
+        parts = _from_matrix(matrix, n_d, noise)
         responses.append(FrequencyResponse(frequency=frequency, averages=n_d,
+                                           noise_autospectrum=noise,
                                            conditioned=inputs_count > 1,
                                            windows=tuple(float(w) for w in windows), **parts))
     return responses
@@ -359,9 +390,11 @@ def frequency_responses(inputs: np.ndarray, outputs: np.ndarray, rate: float,
 
 def frequency_response(inputs: np.ndarray, output: np.ndarray, rate: float,
                        frequency: np.ndarray, windows: np.ndarray | None = None,
-                       overlap: float = OVERLAP, taper: str = TAPER) -> FrequencyResponse:
+                       overlap: float = OVERLAP, taper: str = TAPER,
+                       starts: Sequence[int] = ()) -> FrequencyResponse:
     """The composite response of one output; see :func:`frequency_responses`."""
-    return frequency_responses(inputs, output, rate, frequency, windows, overlap, taper)[0]
+    return frequency_responses(inputs, output, rate, frequency, windows, overlap, taper,
+                               starts)[0]
 
 
 #: ``1 + 2 sum rho_k^2`` for the Hann taper at 80 % overlap (long records). [-]

@@ -1,10 +1,11 @@
 """Frequency-response speed: one hour at 100 Hz (360 000 samples), five windows.
 
 ``flightlog.frequency.spectra.frequency_response`` (transform at the 100 grid frequencies,
-composite of five windows, coherence and random error) against the same pipeline built on
-``scipy.signal.csd`` (Welch: the FFT of every segment at every bin, Hann, 80 % overlap), its
-spectra interpolated onto the same grid and composited the same way. Both printed with their
-largest difference in the composite response.
+composite of five windows, coherence, the output's noise density and both errors) against
+the same pipeline built on ``scipy.signal.csd`` (Welch: the FFT of every segment at every
+bin, Hann, 80 % overlap), its spectra interpolated onto the same grid and composited the
+same way, without the noise density. Both printed with their largest difference in the
+composite response.
 
     python -m tools.bench.bench_frequency [--minutes 60] [--repeats 3]
 """
