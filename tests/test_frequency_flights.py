@@ -19,9 +19,10 @@ from flightlog.frequency.response import (
 )
 from flightlog.schema import CONTROLS
 
-# measured J over 0.7-12 rad/s, conditioned on the other three controls and not
-MEASURED = {"theta0": (37.0, 158.7), "theta1s": (7.2, 3.6), "theta1c": (1.8, 7.5),
-            "theta0tr": (13.8, 30.7)}
+# measured J over 0.7-12 rad/s, conditioned on the other three controls and not (heave
+# unconditioned has no coherent point: its coherence stays under 0.51)
+MEASURED = {"theta0": (19.4, None), "theta1s": (5.0, 4.8), "theta1c": (0.8, 12.9),
+            "theta0tr": (24.4, 34.7)}
 
 
 @pytest.fixture(scope="module")
@@ -45,10 +46,16 @@ def test_on_axis_responses_against_the_exact(flights, control):
     single = frequency_response_frame(table, control, [output], band=bo105.BAND)
     assert conditioned["conditioned"].all() and not single["conditioned"].any()
     measured_conditioned, measured_single = MEASURED[control]
-    j_conditioned, j_single = _cost(conditioned, exact), _cost(single, exact)
+    j_conditioned = _cost(conditioned, exact)
     assert j_conditioned == pytest.approx(measured_conditioned, rel=0.3)
-    assert j_single == pytest.approx(measured_single, rel=0.3)
-    # close fits (J <= 50) once conditioned; without, the held pitch biases heave (159)
+    if measured_single is None:
+        # the held pitch and its remnant move heave: unconditioned, nothing is coherent
+        with pytest.raises(cost.CostError, match="no coherent range"):
+            _cost(single, exact)
+        assert single["coherence"].max() < 0.55
+    else:
+        assert _cost(single, exact) == pytest.approx(measured_single, rel=0.3)
+    # close fits (J <= 50) once conditioned
     assert j_conditioned <= 50.0
 
 

@@ -206,10 +206,11 @@ def test_the_true_model_matches_the_measured_frequency_responses(pitch_sweep):
 
     frame, responses = pitch_sweep
     costs = frequency_verification(_helisim_model(frame), responses).set_index("output")
-    # measured: J 7.3 (q), 8.2 (theta), 3.1 (w) over their coherent ranges from 0.7-1.1 to
-    # 12 rad/s; u has none (its coherence stays under 0.6) and is left out of the mean
-    assert costs.loc["q", "J"] < 20 and costs.loc["theta", "J"] < 25, costs
-    assert costs.loc["w", "J"] < 10, costs
+    # measured: J 5.0 (q), 4.9 (theta), 32.8 (w) over their coherent ranges from 0.7-0.93
+    # to 12 rad/s (w is 3-4 dB off below 1.5 rad/s, where the sweep moves the attitude
+    # most); u has none (its coherence stays under 0.6) and is left out of the mean
+    assert costs.loc["q", "J"] < 15 and costs.loc["theta", "J"] < 15, costs
+    assert 20 < costs.loc["w", "J"] < 45, costs
     assert np.isnan(costs.loc["u", "J"]) and costs.loc["u", "fit"].startswith("not compared")
     assert costs.loc["mean", "J"] == pytest.approx(costs.loc[["q", "theta", "w"], "J"].mean())
     assert set(costs.loc[["q", "theta", "w", "mean"], "fit"]) == {"close"}

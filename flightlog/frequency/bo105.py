@@ -8,7 +8,11 @@ a pilot flies a sweep by hand (the axes he may let go of for a 3211 diverge in 9
 60-110 deg of roll). On the controls other than the swept one he adds a remnant, random
 activity of 0.3 deg RMS up to 2 Hz (:func:`flightlog.sim.inputs.off_axis_activity`);
 without it the held controls would be exact functions of the swept one and nothing could
-be conditioned out. 1 % sensor noise.
+be conditioned out. A pilot's remnant has a continuous spectrum: here
+:data:`REMNANT_TONES` sines of random frequency and phase, more than the longest window
+resolves in the band, so that the held controls have a part of their own at every
+frequency (with twelve, conditioning rested on little between them, and the heave J of
+three flights was 23-90). 1 % sensor noise.
 The exact responses are those of the bare airframe, ``C (j omega I - A)^-1 B`` with A and B
 of the linear model at its trim (:func:`flightlog.sim.linearize.linear_system`).
 """
@@ -36,14 +40,17 @@ SWEEP = {"omega_min": 0.3, "omega_max": 12.0, "sweep_time": 90.0}
 #: pilot's loop makes most of the control there. [rad/s]
 BAND = (0.7, 12.0)
 REMNANT = np.deg2rad(0.3)  # [rad] RMS
+#: Sines of the remnant: the 36 s window resolves 0.17 rad/s, 72 bins up to 2 Hz. [-]
+REMNANT_TONES = 100
 #: The on-axis response of each control: heave, pitch, roll and yaw rate.
 ON_AXIS = {"theta0": "w", "theta1s": "q", "theta1c": "p", "theta0tr": "r"}
 
 
-def sweep_flight(control: str, noise: float = 0.01, seed: int = 0, rate: float = 100.0
-                 ) -> tuple[pd.DataFrame, LinearModel]:
+def sweep_flight(control: str, noise: float = 0.01, seed: int = 0, rate: float = 100.0,
+                 scale: float = 1.0) -> tuple[pd.DataFrame, LinearModel]:
     """A sweep on ``control`` [rad] with the other axes held; the flight table (SI
-    columns of :func:`flightlog.sim.integrate.flight_frame`) and its linear model."""
+    columns of :func:`flightlog.sim.integrate.flight_frame`) and its linear model.
+    ``scale`` multiplies the sweep's amplitude and the remnant's. [-]"""
     config = load_bo105()
     primed = helisim_derivatives(SPEED_KT)
     a_matrix, _, speed = helisim_matrices(SPEED_KT)
@@ -51,8 +58,9 @@ def sweep_flight(control: str, noise: float = 0.01, seed: int = 0, rate: float =
     model = LinearModel.from_derivatives(primed, speed, theta, phi, config=config)
     pilot, _ = adapted_pilot(model.state_derivative, model.trim_state, model.trim_controls,
                                 model.jacobian, config)
-    manoeuvres = [Manoeuvre(control, "sweep", 5.0, AMPLITUDE[control], **SWEEP)]
-    remnant = {other: off_axis_activity(REMNANT, random_state=seed * 10 + k)
+    manoeuvres = [Manoeuvre(control, "sweep", 5.0, scale * AMPLITUDE[control], **SWEEP)]
+    remnant = {other: off_axis_activity(scale * REMNANT, components=REMNANT_TONES,
+                                        random_state=seed * 10 + k)
                for k, other in enumerate(CONTROLS) if other != control}
     duration = SWEEP["sweep_time"] + 10.0
     frame = simulate_linear(primed, schedule_inputs(manoeuvres, remnant), duration,
