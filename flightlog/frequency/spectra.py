@@ -26,26 +26,27 @@ Conventions (Tischler & Remple [1], ch. 7-8; Bendat & Piersol [2], ch. 9 and 11)
 
       eps_r = sqrt(1 - gamma^2) / (|gamma| sqrt(2 (n_d - q + 1)))
 
-  with ``q`` inputs and ``n_d`` the number of independent averages. ``gamma^2`` here is
-  the coherence the output's noise alone leaves, ``(1 - gamma^2) / gamma^2 = G_vv / (|H|^2
-  G_11)`` with ``G_vv`` the noise density of :mod:`flightlog.frequency.noise` and
-  ``G_11`` the primary input's autospectrum (conditioned on the others): the scatter a
-  repeat of the same input would show. The windows also lose coherence to leakage (the
-  response, inside a window, to input flown before it opened): the same error on every
-  repeat of one sweep, a different one for each random input or each pilot's sweep. The
-  same form on the windows' coherence, which counts both, is ``coherence_error``, what
-  CIFER reports as random error. Where no noise density can be had (a record too short
-  for the local fit) the random error is the coherence error. Overlapped segments
+  with ``q`` inputs and ``n_d`` the number of independent averages. Overlapped segments
   are not independent: after Welch [3], ``n_d = K / (1 + 2 sum_k (1 - k/K) rho_k^2)`` for
   ``K`` segments, ``rho_k = sum w[n] w[n + k D] / sum w^2`` at the segment step ``D``. For
   the Hann window at 80 % overlap ``1 + 2 sum rho_k^2`` is 2.41 (:data:`OVERLAP_FACTOR`):
   K overlapped segments are worth about K / 2.41 independent ones.
+- **Which coherence.** In the random error ``gamma^2`` is the coherence the output's
+  noise alone leaves, ``(1 - gamma^2) / gamma^2 = G_vv / (|H|^2 G_11)``, with ``G_vv`` the
+  noise density of :mod:`flightlog.frequency.noise` and ``G_11`` the primary input's
+  autospectrum (conditioned on the others): the scatter a repeat of the same input would
+  show. The windows also lose coherence to leakage (the response, inside a window, to
+  input flown before it opened): the same error on every repeat of one sweep, a different
+  one for each random input or each pilot's sweep. The same form on the windows'
+  coherence, which counts both, is the coherence error, what CIFER reports as random
+  error. Where no noise density can be had (a record too short for the local fit) the
+  random error is the coherence error.
 - **Composite** [1, Sec. 8.6]: the spectral matrices of the window lengths are averaged at
   each frequency with weights ``1 / eps^2``, ``eps`` the coherence error of that window
-  there, a window taking part
-  only from two of its periods up (``omega >= 4 pi / T_w``) and with at least
-  ``MIN_DEGREES`` degrees of freedom ``n_d - q + 1`` for its ``q`` inputs. The composite
-  response, coherences and errors follow from the averaged matrix, with ``n_d`` the same
+  there, a window taking part only from two of its periods up (``omega >= 4 pi / T_w``)
+  and with at least ``MIN_DEGREES`` degrees of freedom ``n_d - q + 1`` for its ``q``
+  inputs. The composite response, coherences and errors follow from the averaged matrix
+  (the random error with the record's noise density), with ``n_d`` the same
   weighted average of the windows' ``n_d``; the windows being cut from the same record,
   their errors are not independent and are not pooled as if they were.
 
