@@ -10,6 +10,7 @@ from flightlog.sim.inputs import (
     modified_3211,
     multistep,
     off_axis_activity,
+    orthogonal_multisine,
     step,
     sweep_frequency,
 )
@@ -82,3 +83,22 @@ def test_3211_has_zero_mean_area_sign_pattern(pulse_width):
     signal = modified_3211(t, 1.0, pulse_width)
     # 3 - 2 + 1 - 1 = 1 unit of area
     assert_allclose(signal.sum() * DT, pulse_width, atol=2 * DT)
+
+
+def test_orthogonal_multisines_are_uncorrelated_with_their_peak():
+    t = np.arange(0.0, 50.0, 0.01)
+    band = {"omega_min": 0.6, "omega_max": 12.0, "period": 20.0, "start": 5.0, "cycles": 2}
+    signals = np.array([orthogonal_multisine(t, 0.05, k, 4, **band) for k in range(4)])
+    inside = (t >= 5.0) & (t < 45.0)
+    assert_allclose(np.abs(signals).max(axis=1), 0.05, rtol=2e-3)
+    assert not signals[:, ~((t >= 5.0) & (t <= 45.0))].any()
+    correlation = np.corrcoef(signals[:, inside])
+    assert np.abs(correlation - np.eye(4)).max() < 1e-3
+    # each channel takes every fourth harmonic of 0.05 Hz in the band: 2, 6, 10, ... for
+    # the first
+    spectrum = np.abs(np.fft.rfft(signals[0, inside]))
+    assert set(np.flatnonzero(spectrum > 0.1 * spectrum.max()) // 2) == set(range(2, 39, 4))
+    # Schroeder's phases keep the peak factor low: RMS over half the peak
+    assert signals[0, inside].std() > 0.5 * 0.05
+    with pytest.raises(ValueError, match="channel must be in 0..3"):
+        orthogonal_multisine(t, 0.05, 4, 4, **band)

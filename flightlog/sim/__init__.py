@@ -19,6 +19,7 @@ from flightlog.sim.inputs import (
     frequency_sweep,
     modified_3211,
     off_axis_activity,
+    orthogonal_multisine,
     schedule_inputs,
     step,
 )
@@ -56,6 +57,7 @@ __all__ = [
     "load_bo105",
     "modified_3211",
     "off_axis_activity",
+    "orthogonal_multisine",
     "proportional_noise",
     "record_simulated_flight",
     "schedule_inputs",

@@ -112,7 +112,8 @@ def fly(manoeuvres: Sequence[Manoeuvre], duration: float, *, model: str = "helis
         The holding pilot. ``"adapted"``: the lowest of the pilot bandwidths that holds the
         aircraft, letting go of a control during its inputs where the aircraft allows
         (:func:`flightlog.sim.pilot.adapted_pilot`); a :class:`Pilot` flies as given,
-        letting go of every control during its inputs; None flies hands off.
+        letting go of every control during its inputs; None flies hands off. Multisines
+        are flown on top of the holding (:func:`flying`).
     velocity : {"inertial", "air"}
         What the u v w sensors measure: the aircraft's velocity in the earth frame, as an
         inertial or satellite navigation system gives it, or through the air, as an air-data
@@ -244,11 +245,15 @@ def _pilot(pilot, aircraft, trim_state, trim_controls, jacobian, config):
 def flying(manoeuvres: Sequence[Manoeuvre], settle: float = 2.0,
            free: Sequence[bool] = (True,) * len(CONTROLS)):
     """``hands_off(t)``: the controls a pilot is flying an input on (and ``settle`` s after),
-    of those he is ``free`` to let go of."""
+    of those he is ``free`` to let go of. Multisines, flown on every control at once for
+    periods far longer than the aircraft stays put unattended, he flies on top of his own
+    holding."""
 
     def hands_off(t: np.ndarray) -> np.ndarray:
         busy = np.zeros((len(t), len(CONTROLS)), dtype=bool)
         for m in manoeuvres:
+            if m.shape == "multisine":
+                continue
             busy[:, CONTROLS.index(m.control)] |= (t >= m.start) & (t <= m.end + settle)
         return busy & np.asarray(free, dtype=bool)
 

@@ -1,4 +1,5 @@
-"""Flight-test control inputs as functions of time: 3211, doublet, frequency sweep, step.
+"""Flight-test control inputs as functions of time: 3211, doublet, frequency sweep, step,
+orthogonal multisine.
 
 Every function takes a time array [s] and returns the control perturbation from trim [rad]
 (or whatever unit ``amplitude`` has); with ``ramp_time`` > 0 each level change is a linear
@@ -11,6 +12,10 @@ References
 .. [2] M. B. Tischler and R. K. Remple, *Aircraft and Rotorcraft System Identification*,
    2nd ed., AIAA, 2012, Sec. 5.7 (computer-generated exponential sweep, C1 = 4,
    C2 = 0.0187).
+.. [3] E. A. Morelli, Multiple input design for real-time parameter estimation in the
+   frequency domain, 13th IFAC Symposium on System Identification, 2003 (orthogonal
+   multisines); M. R. Schroeder, Synthesis of low-peak-factor signals and binary sequences
+   with low autocorrelation, IEEE Trans. Information Theory 16 (1970) 85-89.
 """
 
 from __future__ import annotations
@@ -176,13 +181,74 @@ def off_axis_activity(
     return signal
 
 
+def orthogonal_multisine(
+    t: np.ndarray,
+    amplitude: float,
+    channel: int,
+    channels: int,
+    omega_min: float,
+    omega_max: float,
+    period: float,
+    start: float = 1.0,
+    cycles: int = 1,
+) -> np.ndarray:
+    """One of ``channels`` mutually orthogonal multisines, flown together on as many
+    controls [3].
+
+    The harmonics of ``2 pi / period`` inside ``[omega_min, omega_max]`` are dealt in turn
+    to the channels: channel ``j`` (from 0) takes the ``j``-th, ``j + channels``-th, ...
+    Over whole periods the channels are then uncorrelated, and every combination of the
+    controls is flown. Each sine has the same amplitude and Schroeder's phase
+    ``-pi k (k - 1) / K`` for the ``k``-th of ``K``, which keeps the peak low; the sum is
+    scaled to a peak of ``amplitude`` and is zero outside ``start .. start + cycles
+    period``.
+
+    Parameters
+    ----------
+    t : array
+        [s]
+    amplitude : float
+        Peak. [rad]
+    channel, channels : int
+        This channel and how many share the band.
+    omega_min, omega_max : float
+        Band. [rad/s]
+    period : float
+        [s]
+    start : float
+        [s]
+    cycles : int
+        Periods flown.
+    """
+    if not 0 <= channel < channels:
+        raise ValueError(f"channel must be in 0..{channels - 1}, got {channel}")
+    base = 2.0 * np.pi / period
+    harmonics = np.arange(int(np.ceil(omega_min / base)), int(np.floor(omega_max / base)) + 1)
+    mine = harmonics[channel::channels]
+    if mine.size == 0:
+        raise ValueError(f"no harmonic of {base:.3g} rad/s in {omega_min:g}-{omega_max:g} "
+                         f"rad/s for channel {channel} of {channels}")
+    order = np.arange(1, mine.size + 1)
+    phases = -np.pi * order * (order - 1) / mine.size
+
+    def one_period(tau: np.ndarray) -> np.ndarray:
+        return np.sin(np.multiply.outer(tau, base * mine) + phases).sum(-1)
+
+    peak = np.abs(one_period(np.linspace(0.0, period, 4096, endpoint=False))).max()
+    tau = np.asarray(t, dtype=float) - start
+    inside = (tau >= 0.0) & (tau <= cycles * period)
+    return np.where(inside, amplitude / peak * one_period(tau), 0.0)
+
+
 @dataclass(frozen=True)
 class Manoeuvre:
     """One test input in a flight schedule.
 
-    control : theta0, theta1s, theta1c or theta0tr; shape : "3211", "doublet", "step" or
-    "sweep"; start [s]; amplitude [rad]; pulse_width [s] (3211, doublet); ramp_time [s];
-    omega_min, omega_max [rad/s] and sweep_time [s] (sweep).
+    control : theta0, theta1s, theta1c or theta0tr; shape : "3211", "doublet", "step",
+    "sweep" or "multisine"; start [s]; amplitude [rad] (a multisine's peak); pulse_width [s]
+    (3211, doublet); ramp_time [s]; omega_min, omega_max [rad/s] (sweep, multisine);
+    sweep_time [s] (sweep); channel, channels, period [s] and cycles (multisine: see
+    :func:`orthogonal_multisine`).
     """
 
     control: str
@@ -194,6 +260,10 @@ class Manoeuvre:
     omega_min: float = 0.3
     omega_max: float = 12.0
     sweep_time: float = 60.0
+    channel: int = 0
+    channels: int = 1
+    period: float = 20.0
+    cycles: int = 1
 
     def signal(self, t: np.ndarray) -> np.ndarray:
         """The perturbation [rad] at times t [s]."""
@@ -207,15 +277,19 @@ class Manoeuvre:
             return frequency_sweep(
                 t, self.amplitude, self.omega_min, self.omega_max, self.sweep_time, self.start
             )
-        raise ValueError(
-            f"manoeuvre shape must be '3211', 'doublet', 'step' or 'sweep', got {self.shape!r}"
-        )
+        if self.shape == "multisine":
+            return orthogonal_multisine(t, self.amplitude, self.channel, self.channels,
+                                        self.omega_min, self.omega_max, self.period,
+                                        self.start, self.cycles)
+        raise ValueError(f"manoeuvre shape must be '3211', 'doublet', 'step', 'sweep' or "
+                         f"'multisine', got {self.shape!r}")
 
     @property
     def end(self) -> float:
         """When the input is over (a step never is). [s]"""
         length = {"3211": 7.0 * self.pulse_width, "doublet": 2.0 * self.pulse_width,
-                  "sweep": self.sweep_time, "step": np.inf}[self.shape]
+                  "sweep": self.sweep_time, "multisine": self.cycles * self.period,
+                  "step": np.inf}[self.shape]
         return self.start + length + self.ramp_time
 
     def as_dict(self) -> dict:

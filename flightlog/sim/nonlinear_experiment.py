@@ -17,6 +17,11 @@ simulator wrote (:mod:`flightlog.sim.local`):
 - **verification**: the loads of a flight of frequency sweeps predicted from the 3211
   estimate, by the network itself and by the linear model of least squares (Theil, R^2).
 
+The same flights with orthogonal multisines on all four controls at once
+(:data:`MULTISINE`, flown on top of the pilot's holding) are estimated on their span and
+scored the same way: excitation that covers the combinations of states and controls the
+local derivatives move with.
+
 References
 ----------
 .. [1] Seed paper, conclusion 1 and Tables 9-11 (``shared/seed/rbfn_rotorcraft_paper.txt``).
@@ -50,6 +55,10 @@ DURATION = 70.0  # [s] of a 3211 flight
 SWEEP_AMPLITUDE = 1.0  # [deg] of cyclic and collective on the verification flight
 SWEEP = {"omega_min": 2.0, "omega_max": 10.0, "sweep_time": 10.0}  # [rad/s], [s]
 SWEEP_SPACING = 15.0  # [s]
+#: Orthogonal multisines on all four controls at once: band [rad/s], period [s], periods.
+MULTISINE = {"omega_min": 0.6, "omega_max": 12.0, "period": 20.0, "cycles": 2}
+MULTISINE_START = 5.0  # [s]
+MULTISINE_END = MULTISINE_START + MULTISINE["cycles"] * MULTISINE["period"]  # [s]
 NOISE = 0.01  # [-] of each signal's standard deviation
 MOVING = 0.2  # [-] 5-95 % range of a true local derivative that makes it "moving"
 EXCITED = 0.2  # [-] of an input's largest excursion from trim that counts as excited
@@ -57,7 +66,13 @@ EXCITED = 0.2  # [-] of an input's largest excursion from trim that counts as ex
 
 def schedule(amplitude: float, shape: str = "3211") -> list[Manoeuvre]:
     """One input of ``shape`` on each control in turn, scaled to ``amplitude`` [deg] of
-    cyclic and collective (``LARGE`` at 4 deg)."""
+    cyclic and collective (``LARGE`` at 4 deg); ``"multisine"``: orthogonal multisines
+    (:data:`MULTISINE`) on all four at once, those sizes their peaks."""
+    if shape == "multisine":
+        return [Manoeuvre(control, "multisine", MULTISINE_START,
+                          np.deg2rad(size * amplitude / 4.0), channel=k, channels=len(LARGE),
+                          **MULTISINE)
+                for k, (control, size) in enumerate(LARGE.items())]
     if shape == "sweep":
         return [Manoeuvre(control, "sweep", 5.0 + k * SWEEP_SPACING,
                           np.deg2rad(size * amplitude / 4.0), **SWEEP)
@@ -77,8 +92,10 @@ class Flight:
 
 
 def fly_flights(folder: str | Path, amplitudes: Sequence[float] = AMPLITUDES,
-                sweep: bool = True, seed: int = 0) -> tuple[list[Flight], Flight | None]:
-    """Fly the 3211 flights (and the sweep flight) in one batch, record, ingest.
+                sweep: bool = True, seed: int = 0, shape: str = "3211"
+                ) -> tuple[list[Flight], Flight | None]:
+    """Fly the 3211 flights (or those of another ``shape``; and the sweep flight) in one
+    batch, record, ingest.
 
     The noise seed of a 3211 flight is ``seed`` plus the index of its amplitude in
     ``AMPLITUDES``, of the sweep flight ``seed + len(AMPLITUDES)``: a flight is the same
@@ -86,21 +103,22 @@ def fly_flights(folder: str | Path, amplitudes: Sequence[float] = AMPLITUDES,
 
     Returns
     -------
-    (3211 flights in the order of ``amplitudes``, the sweep flight or None)
+    (the flights in the order of ``amplitudes``, the sweep flight or None)
     """
     folder = Path(folder)
-    schedules = [schedule(a) for a in amplitudes]
+    schedules = [schedule(a, shape) for a in amplitudes]
     if sweep:
         schedules.append(schedule(SWEEP_AMPLITUDE, "sweep"))
-    duration = max(DURATION, 5.0 + 3 * SWEEP_SPACING + SWEEP["sweep_time"] + 6.0) if sweep \
-        else DURATION
+    duration = MULTISINE_END + 6.0 if shape == "multisine" else DURATION
+    if sweep:
+        duration = max(duration, 5.0 + 3 * SWEEP_SPACING + SWEEP["sweep_time"] + 6.0)
     seeds = [seed + AMPLITUDES.index(a) for a in amplitudes] + [seed + len(AMPLITUDES)] * sweep
     flights = fly_batch(schedules, duration, model="level1", speed=SPEED, noise=NOISE,
                         seeds=seeds)
     out = []
     for k, (frame, truth) in enumerate(flights):
         amplitude = (list(amplitudes) + [SWEEP_AMPLITUDE])[k]
-        path = folder / f"nonlinear_{k}.mcap"
+        path = folder / f"nonlinear_{shape}_{k}.mcap"
         map_path, _ = write_recording(frame, path, truth)
         out.append(Flight(amplitude, read_flight(path, map_path), truth))
     return (out[:-1], out[-1]) if sweep else (out, None)
@@ -113,6 +131,13 @@ def estimate_3211s(flight: Flight, n_resamples: int = 200) -> tuple[Estimate, pd
     threes = found[found["kind"].astype(str) == "3211"]
     return estimate_flight(flight.table, segments=threes, method="both",
                            n_resamples=n_resamples), found
+
+
+def estimate_multisines(flight: Flight, n_resamples: int = 200) -> Estimate:
+    """Both methods on the multisines' span (from 1 s before them, the trim ``at_trim`` is
+    taken at, to 2 s after)."""
+    return estimate_flight(flight.table, window=(MULTISINE_START - 1.0, MULTISINE_END + 2.0),
+                           method="both", n_resamples=n_resamples)
 
 
 def score(estimate: Estimate, truth: dict, table) -> pd.DataFrame:

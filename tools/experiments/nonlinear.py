@@ -1,7 +1,8 @@
 """The delta method on nonlinear flight (``flightlog.sim.nonlinear_experiment``).
 
 Flies the nonlinear level-1 BO 105 at 80 kt with a 3211 on each control at 1, 2, 3 and 4 deg
-of cyclic and collective and a flight of frequency sweeps, all through a logger's MCAP with
+of cyclic and collective, a flight of frequency sweeps, and flights of orthogonal
+multisines on all four controls at once at 1 and 4 deg, all through a logger's MCAP with
 1 % noise, and scores both methods against the model's own local derivatives.
 
     python tools/experiments/nonlinear.py [--seed 0]
@@ -27,6 +28,8 @@ import pandas as pd  # noqa: E402
 from flightlog import FlightLogWarning  # noqa: E402
 from flightlog.sim import nonlinear_experiment as experiment  # noqa: E402
 
+#: Amplitudes of the multisine flights. [deg] of cyclic and collective
+MULTISINE_AMPLITUDES = (1.0, 4.0)
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "experiments"
 
 
@@ -106,10 +109,7 @@ def main() -> None:
             estimate, _ = experiment.estimate_3211s(flight)
             scores = experiment.score(estimate, flight.truth, flight.table)
             figures = experiment.summary(scores)
-            flown = flight.table.to_pandas()
-            envelope = {"largest bank [deg]": float(np.rad2deg(flown["phi"].abs().max())),
-                        "largest pitch rate [deg/s]": float(np.rad2deg(flown["q"].abs().max())),
-                        "speed u [m/s]": f"{flown['u'].min():.0f}-{flown['u'].max():.0f}"}
+            envelope = _envelope(flight)
             results.append({"amplitude_deg": flight.amplitude} | envelope | figures)
             per_derivative.append(scores.assign(amplitude_deg=flight.amplitude))
             check = experiment.verify_on_sweeps(estimate, sweep)
@@ -121,9 +121,17 @@ def main() -> None:
                 plot_traces(flight, estimate, scores, args.docs / "nonlinear_traces.png")
             if flight.amplitude == min(experiment.AMPLITUDES):
                 plot_traces(flight, estimate, scores, args.docs / "nonlinear_traces_1deg.png")
-    table = pd.DataFrame(results)
-    table["rbfn / ols, all 25"] = table["rbfn_at_trim_all"] / table["ols_all"]
-    table["rbfn / ols, moving"] = table["rbfn_at_trim_moving"] / table["ols_moving"]
+        multisines = []
+        for flight in experiment.fly_flights(folder, MULTISINE_AMPLITUDES, sweep=False,
+                                             seed=args.seed, shape="multisine")[0]:
+            figures = experiment.summary(experiment.score(
+                experiment.estimate_multisines(flight), flight.truth, flight.table))
+            multisines.append({"amplitude_deg": flight.amplitude} | _envelope(flight)
+                              | figures)
+            print(f"multisines at {flight.amplitude:g} deg: " + ", ".join(
+                f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                for k, v in multisines[-1].items()))
+    table, multisines = (_with_ratios(pd.DataFrame(rows)) for rows in (results, multisines))
     plot_amplitudes(table, args.docs / "nonlinear_amplitude.png")
     details = pd.concat(per_derivative, ignore_index=True)
     checks = pd.concat(verification, ignore_index=True)
@@ -131,8 +139,31 @@ def main() -> None:
                                      values=["theil", "r2"]).reset_index()
     checks_wide.columns = [" ".join(c).strip() for c in checks_wide.columns]
     print(checks_wide.to_string())
-    write_page(args.docs / "nonlinear.md", table, details, checks_wide, args.seed)
+    write_page(args.docs / "nonlinear.md", table, details, checks_wide, multisines, args.seed)
     print(f"wrote {args.docs / 'nonlinear.md'} in {time.perf_counter() - started:.0f} s")
+
+
+def _envelope(flight) -> dict:
+    """How far a flight went from trim."""
+    flown = flight.table.to_pandas()
+    return {"largest bank [deg]": float(np.rad2deg(flown["phi"].abs().max())),
+            "largest pitch rate [deg/s]": float(np.rad2deg(flown["q"].abs().max())),
+            "speed u [m/s]": f"{flown['u'].min():.0f}-{flown['u'].max():.0f}"}
+
+
+def _with_ratios(table: pd.DataFrame) -> pd.DataFrame:
+    """The network's error at trim over least squares', over all 25 and the moving ones."""
+    table["rbfn / ols, all 25"] = table["rbfn_at_trim_all"] / table["ols_all"]
+    table["rbfn / ols, moving"] = table["rbfn_at_trim_moving"] / table["ols_moving"]
+    return table
+
+
+COLUMN_NAMES = {
+    "amplitude_deg": "amplitude [deg]", "moving": "moving (of 25)",
+    "trace_r2_moving": "trace R^2, moving",
+    "trace_r2_excited_moving": "trace R^2 where its input moves, moving",
+    "rbfn_at_trim_moving": "rbfn at_trim error, moving", "ols_moving": "ols error, moving",
+    "rbfn_at_trim_all": "rbfn at_trim error, all 25", "ols_all": "ols error, all 25"}
 
 
 def _amplitudes_where(table: pd.DataFrame, chosen: pd.Series) -> str:
@@ -146,8 +177,10 @@ def _amplitudes_where(table: pd.DataFrame, chosen: pd.Series) -> str:
     return f"at {listed} deg"
 
 
-def write_page(path: Path, table, details, checks, seed: int) -> None:
+def write_page(path: Path, table, details, checks, multisines, seed: int) -> None:
     e = experiment
+    ms_low, ms_top = (multisines.set_index("amplitude_deg").loc[a] for a in
+                      (min(MULTISINE_AMPLITUDES), max(MULTISINE_AMPLITUDES)))
     largest = details[details["amplitude_deg"] == max(e.AMPLITUDES)]
     top = table[table["amplitude_deg"] == max(e.AMPLITUDES)].iloc[0]
     low = table[table["amplitude_deg"] == min(e.AMPLITUDES)].iloc[0]
@@ -177,13 +210,7 @@ def write_page(path: Path, table, details, checks, seed: int) -> None:
         "",
         "## Figures against amplitude",
         "",
-        markdown(table.rename(columns={
-            "amplitude_deg": "amplitude [deg]", "moving": "moving (of 25)",
-            "trace_r2_moving": "trace R^2, moving",
-            "trace_r2_excited_moving": "trace R^2 where its input moves, moving",
-            "rbfn_at_trim_moving":
-            "rbfn at_trim error, moving", "ols_moving": "ols error, moving",
-            "rbfn_at_trim_all": "rbfn at_trim error, all 25", "ols_all": "ols error, all 25"})),
+        markdown(table.rename(columns=COLUMN_NAMES)),
         "",
         "![errors against amplitude](nonlinear_amplitude.png)",
         "",
@@ -207,12 +234,38 @@ def write_page(path: Path, table, details, checks, seed: int) -> None:
         f"the median R^2 is {low['trace_r2_excited_moving']:.2f} at 1 deg and "
         f"{top['trace_r2_excited_moving']:.2f} at 4 deg (over the whole span "
         f"{low['trace_r2_moving']:.2f} and {top['trace_r2_moving']:.2f}). Excitation that "
-        "covers the combinations (simultaneous, uncorrelated inputs on all controls, such "
-        "as orthogonal multisines) is what the local traces would need.",
+        "covers the combinations (simultaneous, uncorrelated inputs on all controls) does "
+        "better: see the multisines below.",
         f"- **At 4 deg the flight leaves any trim** ({top['largest bank [deg]']:.0f} deg "
         f"of bank, u {top['speed u [m/s]']} m/s) and both methods are "
         f"{100 * top['rbfn_at_trim_all']:.0f} and {100 * top['ols_all']:.0f} % off at trim: "
         "the network cannot localize from one pass through such states.",
+        "",
+        "## Orthogonal multisines on all four controls",
+        "",
+        f"The same aircraft, noise and estimation, but instead of the 3211s one orthogonal "
+        f"multisine on each control, all four at once from {e.MULTISINE_START:g} s: the "
+        f"harmonics of {1.0 / e.MULTISINE['period']:g} Hz from "
+        f"{e.MULTISINE['omega_min']:g} to {e.MULTISINE['omega_max']:g} rad/s dealt in turn "
+        "to the four controls (uncorrelated over whole periods), Schroeder phases, "
+        f"{e.MULTISINE['cycles']} periods of {e.MULTISINE['period']:g} s, the peaks the 3211 "
+        "amplitudes, flown on top of the pilot's holding (`flightlog.sim.inputs."
+        "orthogonal_multisine`). The fit takes the multisines' span from 1 s before, where "
+        "`at_trim` is taken, to 2 s after.",
+        "",
+        markdown(multisines.rename(columns=COLUMN_NAMES)),
+        "",
+        "With every combination of the controls flown, the network sees the states its "
+        "local derivatives move with: the median trace R^2 over the moving derivatives is "
+        f"{ms_low['trace_r2_moving']:.2f} at {min(MULTISINE_AMPLITUDES):g} deg and "
+        f"{ms_top['trace_r2_moving']:.2f} at {max(MULTISINE_AMPLITUDES):g} deg (3211s: "
+        f"{low['trace_r2_moving']:.2f} and {top['trace_r2_moving']:.2f}), and `at_trim` is "
+        f"{100 * ms_low['rbfn_at_trim_moving']:.1f} and "
+        f"{100 * ms_top['rbfn_at_trim_moving']:.1f} % off over them, "
+        f"{ms_low['rbfn / ols, moving']:.2f} and {ms_top['rbfn / ols, moving']:.2f} of least "
+        f"squares' error. At {max(MULTISINE_AMPLITUDES):g} deg they too take the aircraft "
+        f"far from trim ({ms_top['largest bank [deg]']:.0f} deg of bank, u "
+        f"{ms_top['speed u [m/s]']} m/s). The traces still fall short of an R^2 of 0.8.",
         "",
         "## The most nonlinear derivatives at 4 deg",
         "",

@@ -1,0 +1,43 @@
+"""The delta method on nonlinear flight excited by orthogonal multisines on all four controls.
+
+The multisine flights of ``tools/experiments/nonlinear.py`` at 1 and 4 deg, with the same
+seeds, so the figures here are those of ``docs/experiments/nonlinear.md``: with every
+combination of the controls flown, the network's traces follow the local derivatives far
+better than after single-axis 3211s (median R^2 -0.07 and -0.003, ``test_nonlinear.py``).
+"""
+
+import warnings
+
+import pytest
+
+from flightlog import FlightLogWarning
+from flightlog.sim import nonlinear_experiment as experiment
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def figures(tmp_path_factory):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FlightLogWarning)
+        flights, _ = experiment.fly_flights(tmp_path_factory.mktemp("multisine"),
+                                            amplitudes=(1.0, 4.0), sweep=False,
+                                            shape="multisine")
+        return {flight.amplitude: experiment.summary(experiment.score(
+            experiment.estimate_multisines(flight, n_resamples=50), flight.truth,
+            flight.table)) for flight in flights}
+
+
+def test_the_traces_follow_the_local_derivatives_far_better_than_after_3211s(figures):
+    # measured: median over the moving derivatives 0.51 at 1 deg, 0.52 at 4 deg
+    assert figures[1.0]["trace_r2_moving"] >= 0.4, figures
+    assert figures[4.0]["trace_r2_moving"] >= 0.4, figures
+
+
+def test_at_trim_within_a_few_percent_and_nearer_than_least_squares(figures):
+    # measured over the moving derivatives: 2.9 % at 1 deg and 3.7 % at 4 deg, where least
+    # squares is 4.3 % and 13.0 % off (after 3211s at 4 deg: 11.8 % against 14.3 %)
+    assert figures[1.0]["rbfn_at_trim_moving"] <= 0.035, figures
+    assert figures[1.0]["rbfn_at_trim_moving"] < figures[1.0]["ols_moving"], figures
+    assert figures[4.0]["rbfn_at_trim_moving"] <= 0.05, figures
+    assert figures[4.0]["rbfn_at_trim_moving"] <= 0.4 * figures[4.0]["ols_moving"], figures
