@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from flightlog.sim.config import SurfaceConfig
+from flightlog.sim.vectors import cross
 
 _WAKE_EDGE_WIDTH = 2.5  # [m] width of the smooth wake edge at the tailplane (about R/2)
 
@@ -33,7 +34,7 @@ def normal_force_coefficient(angle: np.ndarray, surface: SurfaceConfig) -> np.nd
 
 
 def _local_velocity(velocity, rates, position):
-    return velocity + np.cross(rates, np.asarray(position, dtype=float))
+    return velocity + cross(rates, np.asarray(position, dtype=float))
 
 
 def wake_immersion(
@@ -87,7 +88,7 @@ def tailplane_loads(
     z_force = -0.5 * rho * (u**2 + w**2) * surface.area * coefficient
     zero = np.zeros_like(z_force)
     force = np.stack([zero, zero, z_force], -1)
-    return force, np.cross(np.asarray(surface.position, dtype=float), force)
+    return force, cross(np.asarray(surface.position, dtype=float), force)
 
 
 def fin_loads(
@@ -115,4 +116,4 @@ def fin_loads(
     y_force = 0.5 * rho * (u**2 + v**2) * surface.area * coefficient
     zero = np.zeros_like(y_force)
     force = np.stack([zero, y_force, zero], -1)
-    return force, np.cross(np.asarray(surface.position, dtype=float), force)
+    return force, cross(np.asarray(surface.position, dtype=float), force)

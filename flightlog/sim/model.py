@@ -21,6 +21,7 @@ from flightlog.sim.empennage import fin_loads, tailplane_loads, wake_immersion
 from flightlog.sim.fuselage import fuselage_loads
 from flightlog.sim.rigid_body import rigid_body_derivative
 from flightlog.sim.rotor import RotorLoads, rotor_loads
+from flightlog.sim.vectors import cross
 
 # Body axes to tail-rotor "shaft" axes: x forward, y down, z left, so the thrust (-z) is +y.
 _BODY_TO_TAIL_ROTOR = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
@@ -44,16 +45,6 @@ def _shaft_rotation(shaft_tilt: float) -> np.ndarray:
 
 def _transform(matrix, vectors):
     return np.einsum("ij,...j->...i", matrix, vectors)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.cross`` of 3-vectors along the last axis, component by component: the same
-    numbers without its axis handling, which on single states costs more than the products."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
 
 
 def aero_loads(
@@ -92,7 +83,7 @@ def aero_loads(
 
     to_shaft = _shaft_rotation(config.shaft_tilt)
     hub = np.asarray(config.hub_position)
-    shaft_velocity = _transform(to_shaft, velocity + _cross(rates, hub))
+    shaft_velocity = _transform(to_shaft, velocity + cross(rates, hub))
     main = rotor_loads(
         shaft_velocity,
         _transform(to_shaft, rates),
@@ -102,10 +93,10 @@ def aero_loads(
         flapping="quasi_steady",
     )
     main_force = _transform(to_shaft.T, main.force)
-    main_moment = _transform(to_shaft.T, main.moment) + _cross(hub, main_force)
+    main_moment = _transform(to_shaft.T, main.moment) + cross(hub, main_force)
 
     tr_position = np.asarray(config.tail_rotor_position)
-    tr_velocity = velocity + _cross(rates, tr_position)
+    tr_velocity = velocity + cross(rates, tr_position)
     tr_controls = np.stack(
         [controls[..., 3], np.zeros_like(controls[..., 3]), np.zeros_like(controls[..., 3])], -1
     )
@@ -118,7 +109,7 @@ def aero_loads(
         flapping="none",
     )
     tail_force = _transform(_BODY_TO_TAIL_ROTOR.T, tail.force)
-    tail_moment = _transform(_BODY_TO_TAIL_ROTOR.T, tail.moment) + _cross(tr_position, tail_force)
+    tail_moment = _transform(_BODY_TO_TAIL_ROTOR.T, tail.moment) + cross(tr_position, tail_force)
 
     mu = shaft_velocity / config.main_rotor.tip_speed
     wake_inflow = np.maximum(main.inflow - mu[..., 2], _SMALLEST_WAKE_INFLOW)

@@ -83,6 +83,12 @@ def _blade_pitch(controls, twist):
     )
 
 
+def _azimuth_mean(values: np.ndarray) -> np.ndarray:
+    """Mean over the last axis, the azimuths: ``np.mean``'s sum and division without its
+    argument handling, which on single states costs more than the sum."""
+    return values.sum(-1) / _AZIMUTHS
+
+
 def _flap_residual(mu, rates_bar, theta, flapping, inflow, lock, lambda_beta_sq):
     """Harmonics (mean, 2 cos, 2 sin) of the flap equation residual and the thrust integral."""
     u_t, u_p, beta = _blade_velocities(mu, rates_bar, flapping, inflow)
@@ -97,13 +103,13 @@ def _flap_residual(mu, rates_bar, theta, flapping, inflow, lock, lambda_beta_sq)
     )
     harmonics = np.stack(
         [
-            residual.mean(-1),
-            2.0 * (residual * _COS[:, 0]).mean(-1),
-            2.0 * (residual * _SIN[:, 0]).mean(-1),
+            _azimuth_mean(residual),
+            2.0 * _azimuth_mean(residual * _COS[:, 0]),
+            2.0 * _azimuth_mean(residual * _SIN[:, 0]),
         ],
         axis=-1,
     )
-    thrust_integral = (normal @ _WEIGHTS).mean(-1)
+    thrust_integral = _azimuth_mean(normal @ _WEIGHTS)
     return harmonics, thrust_integral
 
 
@@ -191,9 +197,9 @@ def rotor_loads(
     force = (
         rotor.blades
         * per_blade
-        * np.stack([(f @ _WEIGHTS).mean(-1) for f in (fx, fy, -normal)], axis=-1)
+        * np.stack([_azimuth_mean(f @ _WEIGHTS) for f in (fx, fy, -normal)], axis=-1)
     )
-    torque = -rotor.blades * per_blade * rotor.radius * ((tangential * _R) @ _WEIGHTS).mean(-1)
+    torque = -rotor.blades * per_blade * rotor.radius * _azimuth_mean((tangential * _R) @ _WEIGHTS)
     hub_stiffness = 0.5 * rotor.blades * rotor.flap_spring
     moment = np.stack([-hub_stiffness * beta[..., 2], -hub_stiffness * beta[..., 1], torque], -1)
     thrust_coefficient = -force[..., 2] / (rho * rotor.disc_area * rotor.tip_speed**2)
