@@ -66,7 +66,7 @@ def _local_residual(inputs: np.ndarray, output: np.ndarray) -> tuple[float, int]
     """Residual power and its degrees of freedom of one local rational fit.
 
     ``inputs`` (n_inputs, n_bins) and ``output`` (n_bins,) are the transforms over the
-    bins, centred on the one estimated.
+    fit's bins, the offset ``r`` running from -1 at the first to 1 at the last.
     """
     bins = output.size
     offset = np.linspace(-1.0, 1.0, bins)
