@@ -2,7 +2,8 @@
 
 - :class:`RBFN` -- radial basis function network (seed paper Eq. 1-2) with a linear tail.
 - :func:`delta_derivatives` -- delta method (Eq. 3, steps 1-7) with block-bootstrap
-  uncertainty and identifiability flags.
+  uncertainty and identifiability flags; :func:`hidden_motion` -- how much of a local
+  derivative's motion the samples cannot see.
 - :func:`equation_error` -- OLS baseline with standard errors.
 - :func:`output_error` -- output-error maximum likelihood of a linear
   :class:`StateSpaceModel`, with Cramér-Rao bounds corrected for coloured residuals.
@@ -14,7 +15,12 @@
 from estimator.delta import PAPER_DELTAS, delta_derivatives, resolve_deltas
 from estimator.equation_error import equation_error
 from estimator.finite_difference import trim_sweep_derivative
-from estimator.identifiability import Identifiability, assess_identifiability
+from estimator.identifiability import (
+    HiddenMotion,
+    Identifiability,
+    assess_identifiability,
+    hidden_motion,
+)
 from estimator.metrics import error_norm, r2_score, theil_inequality
 from estimator.output_error import ConvergenceError, OutputErrorResult, output_error
 from estimator.prefilter import lowpass
@@ -27,6 +33,7 @@ __all__ = [
     "RBFN",
     "ConvergenceError",
     "DerivativeTable",
+    "HiddenMotion",
     "Identifiability",
     "OutputErrorResult",
     "StateSpaceModel",
@@ -34,6 +41,7 @@ __all__ = [
     "delta_derivatives",
     "equation_error",
     "error_norm",
+    "hidden_motion",
     "lowpass",
     "output_error",
     "r2_score",

@@ -5,7 +5,7 @@ import pytest
 from estimator_data import mildly_nonlinear
 from numpy.testing import assert_array_equal
 
-from estimator import assess_identifiability, delta_derivatives, equation_error
+from estimator import assess_identifiability, delta_derivatives, equation_error, hidden_motion
 
 NAMES = ("p", "r", "theta1c")
 
@@ -51,3 +51,32 @@ def test_duplicate_names_its_partner():
     assert np.isinf(verdict.vif[3])
     assert "most correlated: p" in verdict.reason[3]
     assert "most correlated: p_copy" in verdict.reason[0]
+
+
+def _product_samples(spread: float, n: int = 2000) -> np.ndarray:
+    """Samples of (x1, x2): x2 follows x1 along a line, off it by ``spread``."""
+    rng = np.random.default_rng(3)
+    x1 = rng.uniform(-1.0, 1.0, n)
+    return np.column_stack([x1, 0.5 * x1 + spread * rng.uniform(-1.0, 1.0, n)])
+
+
+def test_a_derivative_off_the_line_the_samples_lie_on_is_hidden():
+    # F = x1 x2, dF/dx2 = x1: on the line x2 = x1 / 2 the samples give F only along it, and a
+    # correction invisible at them can take the derivative's motion away
+    X = _product_samples(0.0)
+    trace, noise = X[:, 0], 0.01 * (X[:, 0] * X[:, 1]).std()
+    hidden = hidden_motion(X, trace, 1, noise, width=1.0, points=np.zeros((1, 2)))
+    # measured: 1.0000 removed, the correction 0.100 of the noise at the samples
+    assert hidden.removed > 0.99, hidden.removed
+    assert hidden.rms <= 0.1
+    assert hidden.trace.std() < 0.05 * trace.std()
+    assert hidden.shift.shape == (1,)
+
+
+def test_a_derivative_the_samples_surround_is_seen():
+    X = _product_samples(1.0)
+    trace, noise = X[:, 0], 0.01 * (X[:, 0] * X[:, 1]).std()
+    hidden = hidden_motion(X, trace, 1, noise, width=1.0)
+    # measured: 0.007 removed, the correction at the noise it is allowed (0.100)
+    assert hidden.removed < 0.02, hidden.removed
+    assert hidden.rms <= 0.1

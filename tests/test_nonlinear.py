@@ -25,6 +25,7 @@ class Scored(NamedTuple):
     figures: dict
     sweeps: object  # verification on the sweep flight
     truth: dict
+    unseen: object  # how much of each moving derivative's motion the samples cannot see
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +40,9 @@ def flights(tmp_path_factory):
             scores = experiment.score(estimate, flight.truth, flight.table)
             out[flight.amplitude] = Scored(estimate, found, experiment.summary(scores),
                                            experiment.verify_on_sweeps(estimate, sweep),
-                                           flight.truth)
+                                           flight.truth,
+                                           experiment.unseen(estimate, flight.truth,
+                                                             flight.table))
     return out
 
 
@@ -99,11 +102,23 @@ def test_at_large_amplitude_at_trim_within_three_percent_and_half_least_squares(
 
 
 @pytest.mark.xfail(strict=True, reason="measured median R^2 -0.07 at 1 deg and -0.003 at 4 deg: "
-                   "four single-axis inputs show the network few of the combinations of "
-                   "states and controls the local derivatives move with")
+                   "the samples of four single-axis inputs hide most of the local "
+                   "derivatives' motion (test_the_3211s_hide_most_of_the_local_derivatives_"
+                   "motion), so no fit to them can be held to an R^2 of 0.8")
 @pytest.mark.parametrize("amplitude", [1.0, 4.0])
 def test_the_trace_follows_the_true_local_derivative(flights, amplitude):
     assert flights[amplitude].figures["trace_r2_moving"] >= 0.8
+
+
+def test_the_3211s_hide_most_of_the_local_derivatives_motion(flights):
+    # measured over the moving derivatives: a correction of the loads within a tenth of the
+    # noise at every sample takes away 92 % (1 deg) and 85 % (4 deg) of the true traces'
+    # variance; the corrected loads' traces have an R^2 of 0.21 and 0.33 against the truth
+    for amplitude, hidden, r2 in ((1.0, 0.85, 0.35), (4.0, 0.75, 0.45)):
+        unseen = flights[amplitude].unseen
+        assert (unseen["rms"] <= 0.1 + 1e-9).all(), unseen
+        assert unseen["removed"].median() >= hidden, (amplitude, unseen)
+        assert unseen["corrected_r2"].median() <= r2, (amplitude, unseen)
 
 
 def test_nonlinear_derivatives_are_named_and_least_squares_is_an_average_slope(flights):

@@ -23,9 +23,13 @@ def figures(tmp_path_factory):
         flights, _ = experiment.fly_flights(tmp_path_factory.mktemp("multisine"),
                                             amplitudes=(1.0, 4.0), sweep=False,
                                             shape="multisine")
-        return {flight.amplitude: experiment.summary(experiment.score(
-            experiment.estimate_multisines(flight, n_resamples=50), flight.truth,
-            flight.table)) for flight in flights}
+        figures = {}
+        for flight in flights:
+            estimate = experiment.estimate_multisines(flight, n_resamples=50)
+            figures[flight.amplitude] = experiment.summary(experiment.score(
+                estimate, flight.truth, flight.table)) | experiment.unseen_summary(
+                experiment.unseen(estimate, flight.truth, flight.table))
+        return figures
 
 
 def test_the_traces_follow_the_local_derivatives_far_better_than_after_3211s(figures):
@@ -41,3 +45,10 @@ def test_at_trim_within_a_few_percent_and_nearer_than_least_squares(figures):
     assert figures[1.0]["rbfn_at_trim_moving"] < figures[1.0]["ols_moving"], figures
     assert figures[4.0]["rbfn_at_trim_moving"] <= 0.05, figures
     assert figures[4.0]["rbfn_at_trim_moving"] <= 0.4 * figures[4.0]["ols_moving"], figures
+
+
+def test_the_multisines_show_most_of_the_local_derivatives_motion(figures):
+    # measured: a correction invisible at the samples hides 29 % (1 deg) and 20 % (4 deg) of
+    # the true traces' variance (after the 3211s 92 % and 85 %, test_nonlinear.py)
+    assert figures[1.0]["hidden_moving"] <= 0.4, figures
+    assert figures[4.0]["hidden_moving"] <= 0.3, figures

@@ -15,7 +15,10 @@ simulator wrote (:mod:`flightlog.sim.local`):
   manoeuvres depart from, for the delta method's ``at_trim`` and least squares' slope (the
   only number a linear model has);
 - **verification**: the loads of a flight of frequency sweeps predicted from the 3211
-  estimate, by the network itself and by the linear model of least squares (Theil, R^2).
+  estimate, by the network itself and by the linear model of least squares (Theil, R^2);
+- **what the samples show**: how much of each moving derivative's true motion a smooth
+  correction of the loads, invisible at the samples, takes away (:func:`unseen`): the
+  part of the trace no fit to the data can be held to.
 
 The same flights with orthogonal multisines on all four controls at once
 (:data:`MULTISINE`, flown on top of the pilot's holding) are estimated on their span and
@@ -36,8 +39,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from estimator import r2_score, theil_inequality
-from flightlog.estimation import PRIMARY, Estimate, estimate_flight
+import estimator
+from estimator import hidden_motion, r2_score, theil_inequality
+from flightlog.estimation import LOWPASS, PRIMARY, Estimate, estimate_flight
 from flightlog.ingest import read_flight
 from flightlog.segmentation import segment
 from flightlog.sim.flights import KNOT, fly_batch
@@ -197,6 +201,63 @@ def summary(scores: pd.DataFrame) -> dict[str, float]:
         "rbfn_at_trim_all": float(scores["rbfn_at_trim_error"].median()),
         "ols_all": float(scores["ols_error"].median()),
     }
+
+
+def unseen(estimate: Estimate, truth: dict, table, width: float | None = None,
+           allowed: float = 0.1) -> pd.DataFrame:
+    """Per moving primary derivative, how much of its true motion the estimate's samples
+    cannot see (:func:`estimator.hidden_motion`): a smooth correction of the loads, within
+    ``allowed`` of the sensor noise (``NOISE`` of each load's standard deviation) at every
+    sample the fit takes, that flattens the true trace.
+
+    ``width`` is that of the correction's units in standardized inputs, by default the
+    median width of the estimate's own network. The samples are the inputs at the estimate's
+    times, low-passed at ``flightlog.estimation.LOWPASS`` as the fit takes them.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``derivative``, ``removed`` [-] (the fraction of the true trace's variance the
+        correction takes away), ``rms`` [-] (the correction over the noise),
+        ``corrected_r2`` [-] (the corrected loads' trace against the true one),
+        ``corrected_at_trim_error`` [-] (the corrected loads' derivative at the trim point
+        against the true one there), ``ols_error`` [-] (least squares' slope against the
+        same).
+    """
+    frame = table.to_pandas()
+    time = frame["time"].to_numpy()
+    rows = estimate.derivatives
+    inputs = list(estimate.trim_point)
+    rate = 1.0 / float(np.median(np.diff(time)))
+    samples = estimator.lowpass(frame[inputs].to_numpy(), rate, LOWPASS)
+    X = np.column_stack([np.interp(estimate.time, time, samples[:, j])
+                         for j in range(len(inputs))])
+    ols = rows[rows["method"] == "ols"].set_index("derivative")
+    per_unit = ols["dimensional"] / ols["value"]  # load units per estimated unit
+    width = float(np.median(estimate.model.widths_)) if width is None else width
+    trim = np.array([estimate.trim_point[name] for name in inputs])
+    local = truth["local"]
+    out = []
+    for name in PRIMARY:
+        load, variable = name.split("_", 1)
+        true = np.interp(estimate.time, local["traces"]["time"], local["traces"][name])
+        at_trim = local["at_trim"][name]
+        if np.ptp(np.percentile(true, [5, 95])) / abs(at_trim) <= MOVING:
+            continue
+        per_mass = frame[load].to_numpy()[np.isin(time, estimate.time)] / per_unit[name]
+        hidden = hidden_motion(X, true, inputs.index(variable), NOISE * per_mass.std(),
+                               width=width, allowed=allowed, points=trim)
+        out.append({"derivative": name, "removed": hidden.removed, "rms": hidden.rms,
+                    "corrected_r2": float(r2_score(true, hidden.trace)),
+                    "corrected_at_trim_error": abs(hidden.shift[0] / at_trim),
+                    "ols_error": abs(ols.loc[name, "value"] / at_trim - 1)})
+    return pd.DataFrame(out)
+
+
+def unseen_summary(unseen_rows: pd.DataFrame) -> dict[str, float]:
+    """Medians of :func:`unseen` over the moving derivatives."""
+    return {"hidden_moving": float(unseen_rows["removed"].median()),
+            "hidden_r2_moving": float(unseen_rows["corrected_r2"].median())}
 
 
 def verify_on_sweeps(estimate: Estimate, sweep: Flight) -> pd.DataFrame:

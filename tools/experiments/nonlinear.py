@@ -3,7 +3,8 @@
 Flies the nonlinear level-1 BO 105 at 80 kt with a 3211 on each control at 1, 2, 3 and 4 deg
 of cyclic and collective, a flight of frequency sweeps, and flights of orthogonal
 multisines on all four controls at once at 1 and 4 deg, all through a logger's MCAP with
-1 % noise, and scores both methods against the model's own local derivatives.
+1 % noise, scores both methods against the model's own local derivatives, and measures how
+much of those derivatives' motion the samples hide (``estimator.hidden_motion``).
 
     python tools/experiments/nonlinear.py [--seed 0]
 
@@ -108,7 +109,8 @@ def main() -> None:
         for flight in flights:
             estimate, _ = experiment.estimate_3211s(flight)
             scores = experiment.score(estimate, flight.truth, flight.table)
-            figures = experiment.summary(scores)
+            figures = experiment.summary(scores) | experiment.unseen_summary(
+                experiment.unseen(estimate, flight.truth, flight.table))
             envelope = _envelope(flight)
             results.append({"amplitude_deg": flight.amplitude} | envelope | figures)
             per_derivative.append(scores.assign(amplitude_deg=flight.amplitude))
@@ -124,8 +126,10 @@ def main() -> None:
         multisines = []
         for flight in experiment.fly_flights(folder, MULTISINE_AMPLITUDES, sweep=False,
                                              seed=args.seed, shape="multisine")[0]:
+            estimate = experiment.estimate_multisines(flight)
             figures = experiment.summary(experiment.score(
-                experiment.estimate_multisines(flight), flight.truth, flight.table))
+                estimate, flight.truth, flight.table)) | experiment.unseen_summary(
+                experiment.unseen(estimate, flight.truth, flight.table))
             multisines.append({"amplitude_deg": flight.amplitude} | _envelope(flight)
                               | figures)
             print(f"multisines at {flight.amplitude:g} deg: " + ", ".join(
@@ -163,7 +167,9 @@ COLUMN_NAMES = {
     "trace_r2_moving": "trace R^2, moving",
     "trace_r2_excited_moving": "trace R^2 where its input moves, moving",
     "rbfn_at_trim_moving": "rbfn at_trim error, moving", "ols_moving": "ols error, moving",
-    "rbfn_at_trim_all": "rbfn at_trim error, all 25", "ols_all": "ols error, all 25"}
+    "rbfn_at_trim_all": "rbfn at_trim error, all 25", "ols_all": "ols error, all 25",
+    "hidden_moving": "motion hidden from the samples, moving",
+    "hidden_r2_moving": "trace R^2 of an equal fit, moving"}
 
 
 def _amplitudes_where(table: pd.DataFrame, chosen: pd.Series) -> str:
@@ -233,9 +239,10 @@ def write_page(path: Path, table, details, checks, multisines, seed: int) -> Non
         "2 Hz low-pass the fit sees. Scored only where the derivative's own input moves, "
         f"the median R^2 is {low['trace_r2_excited_moving']:.2f} at 1 deg and "
         f"{top['trace_r2_excited_moving']:.2f} at 4 deg (over the whole span "
-        f"{low['trace_r2_moving']:.2f} and {top['trace_r2_moving']:.2f}). Excitation that "
-        "covers the combinations (simultaneous, uncorrelated inputs on all controls) does "
-        "better: see the multisines below.",
+        f"{low['trace_r2_moving']:.2f} and {top['trace_r2_moving']:.2f}). Most of the "
+        "local derivatives' motion is not in these data at all (see *What the samples "
+        "show*, below). Excitation that covers the combinations (simultaneous, uncorrelated "
+        "inputs on all controls) does better: see the multisines below.",
         f"- **At 4 deg the flight leaves any trim** ({top['largest bank [deg]']:.0f} deg "
         f"of bank, u {top['speed u [m/s]']} m/s) and both methods are "
         f"{100 * top['rbfn_at_trim_all']:.0f} and {100 * top['ols_all']:.0f} % off at trim: "
@@ -266,6 +273,37 @@ def write_page(path: Path, table, details, checks, multisines, seed: int) -> Non
         f"squares' error. At {max(MULTISINE_AMPLITUDES):g} deg they too take the aircraft "
         f"far from trim ({ms_top['largest bank [deg]']:.0f} deg of bank, u "
         f"{ms_top['speed u [m/s]']} m/s). The traces still fall short of an R^2 of 0.8.",
+        "",
+        "## What the samples show of a local derivative",
+        "",
+        "A trace is the fitted loads' derivative at each sample, and the samples hold the "
+        "loads only where the aircraft flew. How much of a true local derivative's motion "
+        "do they pin down? For each moving derivative `dF/dx_j`, a smooth correction `h` of "
+        "the loads is fitted (`estimator.hidden_motion`: Gaussian units as wide as the "
+        "estimate's own network, at k-means centres of the samples) whose derivative cancels "
+        "the true trace's motion about its mean, while it stays within a tenth of the "
+        f"sensor noise ({100 * e.NOISE:g} % of the load's standard deviation) RMS over the "
+        "estimate's samples. `F + h` then fits the data as well as the true loads `F`, to a "
+        "tenth of the noise, and its derivative barely moves. The first column is the "
+        "median fraction of the true trace's variance it takes away, the next the trace "
+        "R^2 of `F + h` against the truth, the last the network's:",
+        "",
+        markdown(pd.concat([table.assign(excitation="3211"),
+                            multisines.assign(excitation="multisines")])[
+            ["excitation", "amplitude_deg", "hidden_moving", "hidden_r2_moving",
+             "trace_r2_moving"]].rename(columns=COLUMN_NAMES)),
+        "",
+        f"After the 3211s {100 * table['hidden_moving'].min():.0f}-"
+        f"{100 * table['hidden_moving'].max():.0f} % of the motion is hidden: the true "
+        "loads and corrected ones the data cannot tell from them have traces that agree "
+        f"only to an R^2 of {table['hidden_r2_moving'].min():.2f}-"
+        f"{table['hidden_r2_moving'].max():.2f}, so no fit to these flights, network or "
+        "otherwise, can be held to an R^2 of 0.8; what a trace does there is the fit's own "
+        "smoothness, not the aircraft. With the multisines "
+        f"{100 * ms_low['hidden_moving']:.0f} and {100 * ms_top['hidden_moving']:.0f} % is "
+        "hidden and the same correction leaves an R^2 of "
+        f"{ms_low['hidden_r2_moving']:.2f} and {ms_top['hidden_r2_moving']:.2f}: the data "
+        "show most of the motion, and the network's traces fall short of what they hold.",
         "",
         "## The most nonlinear derivatives at 4 deg",
         "",
