@@ -39,8 +39,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-import estimator
-from estimator import hidden_motion, r2_score, theil_inequality
+from estimator import hidden_motion, lowpass, r2_score, theil_inequality
 from flightlog.estimation import LOWPASS, PRIMARY, Estimate, estimate_flight
 from flightlog.ingest import read_flight
 from flightlog.segmentation import segment
@@ -160,8 +159,6 @@ def score(estimate: Estimate, truth: dict, table) -> pd.DataFrame:
         ``rbfn_value_error`` [-] (the trace mean against the true mean over the same
         samples), ``ols_mean_error`` [-].
     """
-    local = truth["local"]
-    traces = local["traces"]
     rows = estimate.derivatives.set_index(["method", "derivative"])
     time = table.column("time").to_numpy()
     out = []
@@ -170,9 +167,7 @@ def score(estimate: Estimate, truth: dict, table) -> pd.DataFrame:
         excursion = np.abs(np.interp(estimate.time, time, table.column(variable).to_numpy())
                            - estimate.trim_point[variable])
         excited = excursion > EXCITED * excursion.max()
-        true = np.interp(estimate.time, traces["time"], traces[name])
-        at_trim = local["at_trim"][name]
-        moves = float(np.ptp(np.percentile(true, [5, 95])) / abs(at_trim))
+        true, at_trim, moves = _true_local(estimate, truth, name)
         ols = rows.loc[("ols", name), "value"]
         out.append({
             "derivative": name, "true_at_trim": at_trim, "moves": moves,
@@ -185,6 +180,15 @@ def score(estimate: Estimate, truth: dict, table) -> pd.DataFrame:
             "ols_mean_error": abs(ols / true.mean() - 1),
         })
     return pd.DataFrame(out)
+
+
+def _true_local(estimate: Estimate, truth: dict, name: str) -> tuple[np.ndarray, float, float]:
+    """The true local derivative ``name`` at the estimate's samples, its value at trim, and
+    how far it moves over them (5-95 % range over the value at trim). [-]"""
+    local = truth["local"]
+    true = np.interp(estimate.time, local["traces"]["time"], local["traces"][name])
+    at_trim = local["at_trim"][name]
+    return true, at_trim, float(np.ptp(np.percentile(true, [5, 95])) / abs(at_trim))
 
 
 def summary(scores: pd.DataFrame) -> dict[str, float]:
@@ -221,36 +225,33 @@ def unseen(estimate: Estimate, truth: dict, table, width: float | None = None,
         correction takes away), ``rms`` [-] (the correction over the noise),
         ``corrected_r2`` [-] (the corrected loads' trace against the true one),
         ``corrected_at_trim_error`` [-] (the corrected loads' derivative at the trim point
-        against the true one there), ``ols_error`` [-] (least squares' slope against the
-        same).
+        against the true one there).
     """
     frame = table.to_pandas()
     time = frame["time"].to_numpy()
     rows = estimate.derivatives
     inputs = list(estimate.trim_point)
     rate = 1.0 / float(np.median(np.diff(time)))
-    samples = estimator.lowpass(frame[inputs].to_numpy(), rate, LOWPASS)
+    samples = lowpass(frame[inputs].to_numpy(), rate, LOWPASS)
     X = np.column_stack([np.interp(estimate.time, time, samples[:, j])
                          for j in range(len(inputs))])
     ols = rows[rows["method"] == "ols"].set_index("derivative")
     per_unit = ols["dimensional"] / ols["value"]  # load units per estimated unit
     width = float(np.median(estimate.model.widths_)) if width is None else width
     trim = np.array([estimate.trim_point[name] for name in inputs])
-    local = truth["local"]
+    fitted = np.isin(time, estimate.time)
     out = []
     for name in PRIMARY:
         load, variable = name.split("_", 1)
-        true = np.interp(estimate.time, local["traces"]["time"], local["traces"][name])
-        at_trim = local["at_trim"][name]
-        if np.ptp(np.percentile(true, [5, 95])) / abs(at_trim) <= MOVING:
+        true, at_trim, moves = _true_local(estimate, truth, name)
+        if moves <= MOVING:
             continue
-        per_mass = frame[load].to_numpy()[np.isin(time, estimate.time)] / per_unit[name]
+        per_mass = frame[load].to_numpy()[fitted] / per_unit[name]
         hidden = hidden_motion(X, true, inputs.index(variable), NOISE * per_mass.std(),
                                width=width, allowed=allowed, points=trim)
         out.append({"derivative": name, "removed": hidden.removed, "rms": hidden.rms,
                     "corrected_r2": float(r2_score(true, hidden.trace)),
-                    "corrected_at_trim_error": abs(hidden.shift[0] / at_trim),
-                    "ols_error": abs(ols.loc[name, "value"] / at_trim - 1)})
+                    "corrected_at_trim_error": abs(hidden.shift[0] / at_trim)})
     return pd.DataFrame(out)
 
 
