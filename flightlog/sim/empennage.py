@@ -34,7 +34,7 @@ def normal_force_coefficient(angle: np.ndarray, surface: SurfaceConfig) -> np.nd
 
 
 def _local_velocity(velocity, rates, position):
-    return velocity + cross(rates, np.asarray(position, dtype=float))
+    return velocity + cross(rates, position)
 
 
 def wake_immersion(
@@ -88,7 +88,7 @@ def tailplane_loads(
     z_force = -0.5 * rho * (u**2 + w**2) * surface.area * coefficient
     zero = np.zeros_like(z_force)
     force = np.stack([zero, zero, z_force], -1)
-    return force, cross(np.asarray(surface.position, dtype=float), force)
+    return force, cross(surface.position, force)
 
 
 def fin_loads(
@@ -116,4 +116,4 @@ def fin_loads(
     y_force = 0.5 * rho * (u**2 + v**2) * surface.area * coefficient
     zero = np.zeros_like(y_force)
     force = np.stack([zero, y_force, zero], -1)
-    return force, cross(np.asarray(surface.position, dtype=float), force)
+    return force, cross(surface.position, force)
